@@ -1,0 +1,72 @@
+// Configurations with the outputs prescribed: kinematics, the static (rigid-motion) equilibrium of
+// paper eqs. (26–27), its time derivative (30–32), and the linearized zero dynamics (design.md §6).
+#pragma once
+
+#include <complex>
+#include <string>
+
+#include "umdms/model.hpp"
+
+namespace umdms {
+
+struct NewtonSettings {
+  double tol = 1e-12;   // on |Φ|∞ and |y − y_d|∞; force rows are scaled by 1 + |g|∞ + |A u|∞
+  int max_iter = 100;
+};
+
+struct KinematicsResult {
+  Vec q;                // r
+  bool converged = false;
+  int iterations = 0;
+  double residual = 0;  // |(Φ, y − y_d)|∞ at q
+  std::string message;
+};
+
+// Find q with Φ(q) = 0 and y(q) = y_d near q_guess (damped least-squares Newton: where the system is
+// underdetermined, the step of least norm, so q stays close to the guess). Does not throw: a target
+// out of reach returns converged = false with the residual that remained.
+KinematicsResult solve_kinematics(const Model& model, ModelData& data, const Eigen::Ref<const Vec>& y_d,
+                                  const Eigen::Ref<const Vec>& q_guess, const NewtonSettings& s = {});
+
+struct EquilibriumResult {
+  Vec q, lambda, u;     // r, m, s
+  bool converged = false;
+  int iterations = 0;
+  double residual = 0;  // scaled |F|∞, F = (g + Bᵀλ − A u, Φ, y − y_d)
+  std::string message;
+};
+
+// Static equilibrium with the outputs at y_d (eq. 26) by Newton on matrix (27), started from the
+// kinematic solution nearest to q_guess. Needs n_outputs == n_inputs.
+EquilibriumResult solve_static_equilibrium(const Model& model, ModelData& data,
+                                           const Eigen::Ref<const Vec>& y_d, double t,
+                                           const Eigen::Ref<const Vec>& q_guess,
+                                           const NewtonSettings& s = {});
+
+struct EquilibriumRate {
+  Vec q_dot, lambda_dot, u_dot;  // r, m, s
+  bool ok = false;
+  std::string message;
+};
+
+// Time derivative of the equilibrium (eqs. 30–32) for ẏ_d, at an equilibrium (q, λ, u).
+EquilibriumRate equilibrium_rate(const Model& model, ModelData& data, const Eigen::Ref<const Vec>& q,
+                                 const Eigen::Ref<const Vec>& lambda, const Eigen::Ref<const Vec>& y_d_dot,
+                                 double t);
+
+struct ZeroDynamics {
+  Vec lambda, u;         // equilibrium multipliers and inputs at q
+  Mat N;                 // r × n_z, orthonormal basis of ker [B; D]: motions with outputs fixed
+  Mat W;                 // r × n_z, orthonormal basis of ker [B; Aᵀ]: eliminates λ and u
+  Mat Mz, Cz, Kz;        // n_z × n_z: Wᵀ M N, Wᵀ C_t N, Wᵀ K_t N
+  Eigen::VectorXcd poles;  // finite roots of det(s² Mz + s Cz + Kz), ascending real part
+  bool ok = false;
+  std::string message;
+};
+
+// Linearized zero dynamics at a rest configuration q (v = 0); q must be an equilibrium of some
+// (λ, u): the residual of the least-squares fit is checked against rest_tol.
+ZeroDynamics zero_dynamics(const Model& model, ModelData& data, const Eigen::Ref<const Vec>& q, double t,
+                           double rest_tol = 1e-8);
+
+}  // namespace umdms

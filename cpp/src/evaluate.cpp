@@ -1,0 +1,240 @@
+// Assembly of M, g, K_t, C_t, Φ, B, ∂(Bq̇)/∂q, y, D from element kernels written on local
+// coordinates. A local coordinate that is fixed to ground contributes its constant value and no
+// row or column: that is the whole treatment of grounded nodes.
+#include <array>
+#include <cmath>
+
+#include "umdms/model.hpp"
+
+namespace umdms {
+namespace {
+
+using Mat2 = Eigen::Matrix2d;
+
+template <int N>
+using LVec = Eigen::Matrix<double, N, 1>;
+template <int R, int N>
+using LMat = Eigen::Matrix<double, R, N>;
+
+template <int N>
+struct Local {
+  std::array<Coord, N> c;
+  LVec<N> q, v, a;
+
+  Local(std::array<Coord, N> cs, const Eigen::Ref<const Vec>& gq, const Eigen::Ref<const Vec>& gv,
+        const Eigen::Ref<const Vec>& ga)
+      : c(cs) {
+    for (int i = 0; i < N; ++i) {
+      const bool f = c[i].is_free();
+      q[i] = f ? gq[c[i].index] : c[i].value;
+      v[i] = f ? gv[c[i].index] : 0.0;
+      a[i] = f ? ga[c[i].index] : 0.0;
+    }
+  }
+  void add_vec(Vec& G, const LVec<N>& l) const {
+    for (int i = 0; i < N; ++i)
+      if (c[i].is_free()) G[c[i].index] += l[i];
+  }
+  void add_mat(Mat& K, const LMat<N, N>& l) const {
+    for (int j = 0; j < N; ++j) {
+      if (!c[j].is_free()) continue;
+      for (int i = 0; i < N; ++i)
+        if (c[i].is_free()) K(c[i].index, c[j].index) += l(i, j);
+    }
+  }
+  template <int R>
+  void add_rows(Mat& B, int row, const LMat<R, N>& l) const {
+    for (int j = 0; j < N; ++j)
+      if (c[j].is_free()) B.template block<R, 1>(row, c[j].index) += l.col(j);
+  }
+};
+
+inline Mat2 rotation(double th) {
+  const double cs = std::cos(th), sn = std::sin(th);
+  Mat2 R;
+  R << cs, -sn, sn, cs;
+  return R;
+}
+inline Vec2 perp(const Vec2& x) { return Vec2(-x.y(), x.x()); }  // S x, S = rotation by +90°
+
+// ---------------------------------------------------------------- elements
+void rigid_body(const RigidBody& e, const Vec2& grav, const Eigen::Ref<const Vec>& q,
+                const Eigen::Ref<const Vec>& v, const Eigen::Ref<const Vec>& a, ModelData& d,
+                unsigned req) {
+  const Local<3> L({e.x, e.y, e.theta}, q, v, a);
+  const double m = e.mass, th = L.q[2], thd = L.v[2];
+  const Vec2 Rc = rotation(th) * e.com;  // centre of mass offset in the global frame
+  const Vec2 w = perp(Rc);               // ∂(R c)/∂θ
+  if (req & kMass) {
+    LMat<3, 3> Me = LMat<3, 3>::Zero();
+    Me(0, 0) = Me(1, 1) = m;
+    Me.block<2, 1>(0, 2) = Me.block<1, 2>(2, 0).transpose() = m * w;
+    Me(2, 2) = e.inertia + m * e.com.squaredNorm();
+    L.add_mat(d.M, Me);
+  }
+  if (req & kForces) {
+    LVec<3> ge;
+    ge.head<2>() = -m * thd * thd * Rc - m * grav;
+    ge[2] = -m * grav.dot(w);
+    L.add_vec(d.g, ge);
+  }
+  if (req & kTangent) {
+    LMat<3, 3> Ke = LMat<3, 3>::Zero(), Ce = LMat<3, 3>::Zero();
+    Ke.block<2, 1>(0, 2) = -m * Rc * L.a[2] - m * thd * thd * w;
+    Ke(2, 2) = -m * Rc.dot(L.a.head<2>()) + m * grav.dot(Rc);
+    Ce.block<2, 1>(0, 2) = -2.0 * m * thd * Rc;
+    L.add_mat(d.Kt, Ke);
+    L.add_mat(d.Ct, Ce);
+  }
+}
+
+void point_mass(const PointMass& e, const Vec2& grav, const Eigen::Ref<const Vec>& q,
+                const Eigen::Ref<const Vec>& v, const Eigen::Ref<const Vec>& a, ModelData& d,
+                unsigned req) {
+  const Local<2> L({e.x, e.y}, q, v, a);
+  if (req & kMass) L.add_mat(d.M, e.mass * LMat<2, 2>::Identity());
+  if (req & kForces) L.add_vec(d.g, -e.mass * grav);
+}
+
+void rotational_spring(const RotationalSpring& e, const Eigen::Ref<const Vec>& q,
+                       const Eigen::Ref<const Vec>& v, const Eigen::Ref<const Vec>& a, ModelData& d,
+                       unsigned req) {
+  const Local<2> L({e.a, e.b}, q, v, a);
+  const LVec<2> sign(-1.0, 1.0);
+  if (req & kForces) {
+    const double tau = e.stiffness * (L.q[1] - L.q[0] - e.rest_angle) + e.damping * (L.v[1] - L.v[0]);
+    L.add_vec(d.g, tau * sign);
+  }
+  if (req & kTangent) {
+    const LMat<2, 2> P = sign * sign.transpose();
+    L.add_mat(d.Kt, e.stiffness * P);
+    L.add_mat(d.Ct, e.damping * P);
+  }
+}
+
+void translational_spring(const TranslationalSpring& e, const Eigen::Ref<const Vec>& q,
+                          const Eigen::Ref<const Vec>& v, const Eigen::Ref<const Vec>& a,
+                          ModelData& d, unsigned req) {
+  if (!(req & (kForces | kTangent))) return;
+  const Local<6> L({e.a.x, e.a.y, e.a.theta, e.b.x, e.b.y, e.b.theta}, q, v, a);
+  const Vec2 Rca = rotation(L.q[2]) * e.a.offset, Rcb = rotation(L.q[5]) * e.b.offset;
+  LMat<2, 6> G;  // ∂(p_b − p_a)/∂q_local
+  G << -Mat2::Identity(), -perp(Rca), Mat2::Identity(), perp(Rcb);
+  const Vec2 dist = L.q.segment<2>(3) + Rcb - L.q.head<2>() - Rca;
+  const Vec2 ddot = G * L.v;
+  const double l = dist.norm();
+  const Vec2 n = dist / l;
+  const double ldot = n.dot(ddot);
+  const double f = e.stiffness * (l - e.rest_length) + e.damping * ldot;
+  const LVec<6> Gn = G.transpose() * n;
+  if (req & kForces) L.add_vec(d.g, f * Gn);
+  if (req & kTangent) {
+    const Mat2 Pn = (Mat2::Identity() - n * n.transpose()) / l;  // ∂n/∂dist
+    LMat<6, 6> dGn = G.transpose() * Pn * G;                     // ∂(Gᵀn)/∂q
+    dGn(2, 2) += Rca.dot(n);
+    dGn(5, 5) -= Rcb.dot(n);
+    LVec<6> dldot = G.transpose() * (Pn * ddot);  // ∂l̇/∂q
+    dldot[2] += n.dot(Rca) * L.v[2];
+    dldot[5] -= n.dot(Rcb) * L.v[5];
+    const LMat<6, 6> Ke = f * dGn + Gn * (e.stiffness * Gn + e.damping * dldot).transpose();
+    L.add_mat(d.Kt, Ke);
+    L.add_mat(d.Ct, e.damping * Gn * Gn.transpose());
+  }
+}
+
+// ---------------------------------------------------------------- constraints
+void rigid_offset(const RigidOffset& c, const Eigen::Ref<const Vec>& q, const Eigen::Ref<const Vec>& v,
+                  const Eigen::Ref<const Vec>& lam, ModelData& d, unsigned req) {
+  const Local<5> L({c.tx, c.ty, c.rx, c.ry, c.rtheta}, q, v, v);
+  const Vec2 Rc = rotation(L.q[4]) * c.offset;
+  if (req & kConstraints) {
+    d.Phi.segment<2>(c.row) = L.q.head<2>() - L.q.segment<2>(2) - Rc;
+    LMat<2, 5> Bl;
+    Bl << Mat2::Identity(), -Mat2::Identity(), -perp(Rc);
+    L.add_rows<2>(d.B, c.row, Bl);
+  }
+  if (req & kConstraintRate) {
+    LMat<2, 5> Hl = LMat<2, 5>::Zero();
+    Hl.col(4) = Rc * L.v[4];
+    L.add_rows<2>(d.dBv_dq, c.row, Hl);
+  }
+  if (req & kTangent) {
+    LMat<5, 5> Kl = LMat<5, 5>::Zero();
+    Kl(4, 4) = Rc.dot(lam.segment<2>(c.row));
+    L.add_mat(d.Kt, Kl);
+  }
+}
+
+void hinge(const Hinge& c, const Eigen::Ref<const Vec>& q, ModelData& d, unsigned req) {
+  if (!(req & kConstraints)) return;
+  const Local<4> L({c.ax, c.ay, c.bx, c.by}, q, q, q);
+  d.Phi.segment<2>(c.row) = L.q.tail<2>() - L.q.head<2>();
+  LMat<2, 4> Bl;
+  Bl << -Mat2::Identity(), Mat2::Identity();
+  L.add_rows<2>(d.B, c.row, Bl);
+}
+
+void fixed_coordinate(const FixedCoordinate& c, const Eigen::Ref<const Vec>& q, ModelData& d, unsigned req) {
+  if (!(req & kConstraints)) return;
+  d.Phi[c.row] = q[c.c.index] - c.value;
+  d.B(c.row, c.c.index) += 1.0;
+}
+
+void slider(const Slider& c, const Eigen::Ref<const Vec>& q, ModelData& d, unsigned req) {
+  if (!(req & kConstraints)) return;
+  const Local<2> L({c.x, c.y}, q, q, q);
+  d.Phi[c.row] = c.normal.dot(L.q - c.origin);
+  L.add_rows<1>(d.B, c.row, c.normal.transpose());
+}
+
+// ---------------------------------------------------------------- outputs
+void point_output(const Point& p, int row, const Eigen::Ref<const Vec>& q, ModelData& d) {
+  const Local<3> L({p.x, p.y, p.theta}, q, q, q);
+  const Vec2 Rc = rotation(L.q[2]) * p.offset;
+  d.y.segment<2>(row) = L.q.head<2>() + Rc;
+  LMat<2, 3> Dl;
+  Dl << Mat2::Identity(), perp(Rc);
+  L.add_rows<2>(d.D, row, Dl);
+}
+
+}  // namespace
+
+void evaluate(const Model& model, ModelData& d, const Eigen::Ref<const Vec>& q,
+              const Eigen::Ref<const Vec>& v, const Eigen::Ref<const Vec>& a,
+              const Eigen::Ref<const Vec>& lam, double /*t: no element depends on time yet*/,
+              unsigned req) {
+  const ModelDescription& md = model.description();
+  if (req & kMass) d.M.setZero();
+  if (req & kForces) d.g.setZero();
+  if (req & kTangent) {
+    d.Kt.setZero();
+    d.Ct.setZero();
+  }
+  if (req & kConstraints) {
+    d.Phi.setZero();
+    d.B.setZero();
+  }
+  if (req & kConstraintRate) d.dBv_dq.setZero();
+  if (req & kOutputs) {
+    d.y.setZero();
+    d.D.setZero();
+  }
+
+  for (const auto& e : md.rigid_bodies) rigid_body(e, md.gravity, q, v, a, d, req);
+  for (const auto& e : md.point_masses) point_mass(e, md.gravity, q, v, a, d, req);
+  for (const auto& e : md.rotational_springs) rotational_spring(e, q, v, a, d, req);
+  for (const auto& e : md.translational_springs) translational_spring(e, q, v, a, d, req);
+  for (const auto& c : md.rigid_offsets) rigid_offset(c, q, v, lam, d, req);
+  for (const auto& c : md.hinges) hinge(c, q, d, req);
+  for (const auto& c : md.fixed_coordinates) fixed_coordinate(c, q, d, req);
+  for (const auto& c : md.sliders) slider(c, q, d, req);
+  if (req & kOutputs) {
+    for (const auto& o : md.coordinate_outputs) {
+      d.y[o.row] = o.c.is_free() ? q[o.c.index] : o.c.value;
+      if (o.c.is_free()) d.D(o.row, o.c.index) = 1.0;
+    }
+    for (const auto& o : md.point_outputs) point_output(o.p, o.row, q, d);
+  }
+}
+
+}  // namespace umdms

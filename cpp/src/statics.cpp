@@ -1,0 +1,262 @@
+#include "umdms/statics.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+
+namespace umdms {
+namespace {
+
+double inf_norm(const Vec& x) { return x.size() ? x.lpNorm<Eigen::Infinity>() : 0.0; }
+
+// Orthonormal basis of ker(J), J with full column count r.
+Mat null_space(const Mat& J, Index* rank_out) {
+  Eigen::JacobiSVD<Mat> svd(J, Eigen::ComputeFullV);
+  const auto& sv = svd.singularValues();
+  const double tol = std::max(J.rows(), J.cols()) * 1e-12 * (sv.size() ? sv[0] : 0.0);
+  Index rank = 0;
+  for (Index i = 0; i < sv.size(); ++i) rank += sv[i] > tol;
+  if (rank_out) *rank_out = rank;
+  return svd.matrixV().rightCols(J.cols() - rank);
+}
+
+// Residual of (Φ, y − y_d) at q; leaves B and D in data.
+void kinematic_residual(const Model& model, ModelData& d, const Eigen::Ref<const Vec>& q,
+                        const Eigen::Ref<const Vec>& y_d, Vec& res, Mat& J) {
+  const Index m = model.n_constraints(), ny = model.n_outputs();
+  const Vec zr = Vec::Zero(model.nq()), zm = Vec::Zero(m);
+  evaluate(model, d, q, zr, zr, zm, 0.0, kConstraints | kOutputs);
+  res.head(m) = d.Phi;
+  res.tail(ny) = d.y - y_d;
+  J.topRows(m) = d.B;
+  J.bottomRows(ny) = d.D;
+}
+
+}  // namespace
+
+KinematicsResult solve_kinematics(const Model& model, ModelData& d, const Eigen::Ref<const Vec>& y_d,
+                                  const Eigen::Ref<const Vec>& q_guess, const NewtonSettings& s) {
+  const Index r = model.nq(), k = model.n_constraints() + model.n_outputs();
+  KinematicsResult out;
+  out.q = q_guess;
+  Vec res(k), res_try(k);
+  Mat J(k, r), J_try(k, r);
+  kinematic_residual(model, d, out.q, y_d, res, J);
+  double mu = 1e-10;  // Levenberg–Marquardt damping: tiny near a regular solution, grows at a stall
+  for (out.iterations = 0; out.iterations < s.max_iter; ++out.iterations) {
+    out.residual = inf_norm(res);
+    if (!std::isfinite(out.residual)) break;
+    if (out.residual <= s.tol) {
+      out.converged = true;
+      return out;
+    }
+    const Mat JJt = J * J.transpose();
+    bool accepted = false;
+    while (mu < 1e8 && !accepted) {
+      Mat Jm = JJt;
+      Jm.diagonal().array() += mu * (1.0 + JJt.diagonal().maxCoeff());
+      const Vec dq = -J.transpose() * Jm.ldlt().solve(res);
+      const Vec q_try = out.q + dq;
+      kinematic_residual(model, d, q_try, y_d, res_try, J_try);
+      if (res_try.allFinite() && res_try.norm() < res.norm()) {
+        out.q = q_try;
+        res.swap(res_try);
+        J.swap(J_try);
+        mu = std::max(mu / 10.0, 1e-14);
+        accepted = true;
+      } else {
+        mu *= 10.0;
+      }
+    }
+    if (!accepted) break;  // no descent at any damping: the nearest reachable point is not a solution
+  }
+  out.residual = inf_norm(res);
+  out.converged = out.residual <= s.tol;
+  if (!out.converged)
+    out.message = "kinematics did not converge: |(Phi, y - y_d)| = " + std::to_string(out.residual) +
+                  " after " + std::to_string(out.iterations) +
+                  " iterations (target out of reach, or a singular configuration)";
+  return out;
+}
+
+EquilibriumResult solve_static_equilibrium(const Model& model, ModelData& d, const Eigen::Ref<const Vec>& y_d,
+                                           double t, const Eigen::Ref<const Vec>& q_guess,
+                                           const NewtonSettings& s) {
+  const Index r = model.nq(), m = model.n_constraints(), nu = model.n_inputs(), ny = model.n_outputs();
+  EquilibriumResult out;
+  if (ny != nu) {
+    out.message = "static equilibrium needs as many outputs as inputs (n_outputs = " + std::to_string(ny) +
+                  ", n_inputs = " + std::to_string(nu) + ")";
+    return out;
+  }
+  const KinematicsResult kin = solve_kinematics(model, d, y_d, q_guess, s);
+  out.q = kin.q;
+  out.iterations = kin.iterations;
+  if (!kin.converged) {
+    out.message = kin.message;
+    out.residual = kin.residual;
+    return out;
+  }
+  const Mat& A = model.input_matrix();
+  const Index n = r + m + nu;
+  const Vec zr = Vec::Zero(r);
+  Vec lam = Vec::Zero(m), u = Vec::Zero(nu);
+  Vec F(n);
+  Mat S = Mat::Zero(n, n);
+  auto assemble = [&](const Vec& q, const Vec& l, const Vec& uu, bool with_matrix) {
+    evaluate(model, d, q, zr, zr, l, t, kForces | kConstraints | kOutputs | (with_matrix ? kTangent : 0u));
+    F.head(r) = d.g + d.B.transpose() * l - A * uu;
+    F.segment(r, m) = d.Phi;
+    F.tail(ny) = d.y - y_d;
+    const double force_scale = 1.0 + std::max(inf_norm(d.g), inf_norm(A * uu));
+    return std::max(inf_norm(F.head(r)) / force_scale, inf_norm(F.tail(m + ny)));
+  };
+  // Multipliers and inputs at the kinematic solution by least squares, then Newton on (q, λ, u).
+  assemble(out.q, lam, u, false);
+  Mat BA(r, m + nu);
+  BA << d.B.transpose(), -A;
+  const Vec lu = BA.completeOrthogonalDecomposition().solve(-d.g);
+  lam = lu.head(m);
+  u = lu.tail(nu);
+  double res = assemble(out.q, lam, u, true);
+  for (int it = 0; it < s.max_iter; ++it, ++out.iterations) {
+    out.residual = res;
+    if (!std::isfinite(res)) break;
+    if (res <= s.tol) {
+      out.converged = true;
+      break;
+    }
+    S.setZero();
+    S.topLeftCorner(r, r) = d.Kt;
+    S.block(0, r, r, m) = d.B.transpose();
+    S.block(0, r + m, r, nu) = -A;
+    S.block(r, 0, m, r) = d.B;
+    S.block(r + m, 0, ny, r) = d.D;
+    Eigen::FullPivLU<Mat> lu_S(S);
+    if (!lu_S.isInvertible()) {
+      out.message = "matrix (27) [K_t B^T -A; B 0 0; D 0 0] is singular at this configuration";
+      break;
+    }
+    const Vec step = -lu_S.solve(F);
+    // Backtracking keeps Newton from leaving the basin on the first, largest steps.
+    double alpha = 1.0, res_try = res;
+    Vec q_try, l_try, u_try;
+    for (int ls = 0; ls < 30; ++ls, alpha *= 0.5) {
+      q_try = out.q + alpha * step.head(r);
+      l_try = lam + alpha * step.segment(r, m);
+      u_try = u + alpha * step.tail(nu);
+      res_try = assemble(q_try, l_try, u_try, true);
+      if (std::isfinite(res_try) && res_try < res) break;
+    }
+    out.q = q_try;
+    lam = l_try;
+    u = u_try;
+    res = res_try;
+  }
+  out.lambda = lam;
+  out.u = u;
+  out.residual = res;
+  out.converged = std::isfinite(res) && res <= s.tol;
+  if (!out.converged && out.message.empty())
+    out.message = "static equilibrium did not converge: scaled residual " + std::to_string(res) + " after " +
+                  std::to_string(out.iterations) + " iterations";
+  return out;
+}
+
+EquilibriumRate equilibrium_rate(const Model& model, ModelData& d, const Eigen::Ref<const Vec>& q,
+                                 const Eigen::Ref<const Vec>& lambda, const Eigen::Ref<const Vec>& y_d_dot,
+                                 double t) {
+  const Index r = model.nq(), m = model.n_constraints(), nu = model.n_inputs(), ny = model.n_outputs();
+  EquilibriumRate out;
+  if (ny != nu) {
+    out.message = "equilibrium rate needs as many outputs as inputs";
+    return out;
+  }
+  const Vec zr = Vec::Zero(r);
+  evaluate(model, d, q, zr, zr, lambda, t, kTangent | kConstraints | kOutputs);
+  const Index n = r + m + nu;
+  Mat S = Mat::Zero(n, n);
+  S.topLeftCorner(r, r) = d.Kt;
+  S.block(0, r, r, m) = d.B.transpose();
+  S.block(0, r + m, r, nu) = -model.input_matrix();
+  S.block(r, 0, m, r) = d.B;
+  S.block(r + m, 0, ny, r) = d.D;
+  Eigen::FullPivLU<Mat> lu(S);
+  if (!lu.isInvertible()) {
+    out.message = "matrix (27) is singular at this configuration";
+    return out;
+  }
+  Vec rhs = Vec::Zero(n);  // g has no explicit time dependence: g_t = 0 in (30)
+  rhs.tail(ny) = y_d_dot;
+  const Vec x = lu.solve(rhs);
+  out.q_dot = x.head(r);
+  out.lambda_dot = x.segment(r, m);
+  out.u_dot = x.tail(nu);
+  out.ok = true;
+  return out;
+}
+
+ZeroDynamics zero_dynamics(const Model& model, ModelData& d, const Eigen::Ref<const Vec>& q, double t,
+                           double rest_tol) {
+  const Index r = model.nq(), m = model.n_constraints(), nu = model.n_inputs(), ny = model.n_outputs();
+  const Mat& A = model.input_matrix();
+  ZeroDynamics z;
+  const Vec zr = Vec::Zero(r);
+  evaluate(model, d, q, zr, zr, Vec::Zero(m), t, kForces | kConstraints | kOutputs);
+  if (inf_norm(d.Phi) > rest_tol) {
+    z.message = "q violates the constraints: |Phi| = " + std::to_string(inf_norm(d.Phi));
+    return z;
+  }
+  Mat BA(r, m + nu);
+  BA << d.B.transpose(), -A;
+  const Vec lu = BA.completeOrthogonalDecomposition().solve(-d.g);
+  const double rest_res = inf_norm(BA * lu + d.g);
+  if (rest_res > rest_tol * (1.0 + inf_norm(d.g))) {
+    z.message = "q is not a rest configuration: no (lambda, u) balances g (residual " + std::to_string(rest_res) + ")";
+    return z;
+  }
+  z.lambda = lu.head(m);
+  z.u = lu.tail(nu);
+  Mat BD(m + ny, r), BAt(m + nu, r);
+  BD << d.B, d.D;
+  BAt << d.B, A.transpose();
+  Index rank_BD = 0, rank_BA = 0;
+  z.N = null_space(BD, &rank_BD);
+  z.W = null_space(BAt, &rank_BA);
+  if (z.N.cols() != z.W.cols()) {
+    z.message = "zero dynamics not square: dim ker[B; D] = " + std::to_string(z.N.cols()) +
+                ", dim ker[B; A^T] = " + std::to_string(z.W.cols());
+    return z;
+  }
+  evaluate(model, d, q, zr, zr, z.lambda, t, kMass | kTangent);
+  z.Mz = z.W.transpose() * d.M * z.N;
+  z.Cz = z.W.transpose() * d.Ct * z.N;
+  z.Kz = z.W.transpose() * d.Kt * z.N;
+  const Index nz = z.N.cols();
+  Mat L = Mat::Zero(2 * nz, 2 * nz), R = Mat::Zero(2 * nz, 2 * nz);
+  L.topRightCorner(nz, nz).setIdentity();
+  L.bottomLeftCorner(nz, nz) = -z.Kz;
+  L.bottomRightCorner(nz, nz) = -z.Cz;
+  R.topLeftCorner(nz, nz).setIdentity();
+  R.bottomRightCorner(nz, nz) = z.Mz;
+  std::vector<std::complex<double>> poles;
+  if (nz > 0) {
+    Eigen::GeneralizedEigenSolver<Mat> ges(L, R, false);
+    const double scale = R.norm();
+    for (Index i = 0; i < 2 * nz; ++i) {
+      const double beta = ges.betas()[i];
+      if (std::abs(beta) > 1e-12 * scale) poles.push_back(ges.alphas()[i] / beta);  // skip infinite roots
+    }
+  }
+  std::sort(poles.begin(), poles.end(), [](auto a, auto b) {
+    return a.real() < b.real() || (a.real() == b.real() && a.imag() < b.imag());
+  });
+  z.poles = Eigen::Map<Eigen::VectorXcd>(poles.data(), static_cast<Index>(poles.size()));
+  z.ok = true;
+  return z;
+}
+
+}  // namespace umdms

@@ -1,0 +1,25 @@
+"""umdms: feedforward control of underactuated and flexible manipulators.
+
+Models are planar multibody systems in absolute nodal coordinates (an index-3 DAE)
+built with :class:`ModelBuilder`; the numerics run in the C++ core ``umdms._core``.
+"""
+from . import _core
+from .model import Evaluation, Fixed, Model, ModelBuilder, fixed
+from .statics import (
+    Equilibrium,
+    ZeroDynamics,
+    equilibrium_rate,
+    solve_kinematics,
+    static_equilibrium,
+    zero_dynamics,
+    zero_dynamics_poles,
+)
+from . import examples
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "_core", "examples", "Evaluation", "Fixed", "Model", "ModelBuilder", "fixed", "Equilibrium",
+    "ZeroDynamics", "equilibrium_rate", "solve_kinematics", "static_equilibrium", "zero_dynamics",
+    "zero_dynamics_poles", "__version__",
+]

@@ -1,0 +1,125 @@
+"""Type stubs for the C++ core (pybind11 module umdms._core)."""
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+F64 = NDArray[np.float64]
+
+MASS: int
+FORCES: int
+TANGENT: int
+CONSTRAINTS: int
+CONSTRAINT_RATE: int
+OUTPUTS: int
+ALL: int
+
+class Coord:
+    @staticmethod
+    def free(index: int) -> Coord: ...
+    @staticmethod
+    def fixed(value: float) -> Coord: ...
+    index: int
+    value: float
+    is_free: bool
+
+class Point:
+    def __init__(self, x: Coord, y: Coord, theta: Coord, offset: ArrayLike) -> None: ...
+
+class RigidBody:
+    def __init__(self, x: Coord, y: Coord, theta: Coord, mass: float, com: ArrayLike, inertia: float) -> None: ...
+class PointMass:
+    def __init__(self, x: Coord, y: Coord, mass: float) -> None: ...
+class RotationalSpring:
+    def __init__(self, a: Coord, b: Coord, stiffness: float, damping: float, rest_angle: float) -> None: ...
+class TranslationalSpring:
+    def __init__(self, a: Point, b: Point, stiffness: float, damping: float, rest_length: float) -> None: ...
+class RigidOffset:
+    def __init__(self, tx: Coord, ty: Coord, rx: Coord, ry: Coord, rtheta: Coord, offset: ArrayLike) -> None: ...
+class Hinge:
+    def __init__(self, ax: Coord, ay: Coord, bx: Coord, by: Coord) -> None: ...
+class FixedCoordinate:
+    def __init__(self, c: Coord, value: float) -> None: ...
+class Slider:
+    def __init__(self, x: Coord, y: Coord, origin: ArrayLike, normal: ArrayLike) -> None: ...
+class ForceInput:
+    def __init__(self, index: int) -> None: ...
+class TorqueInput:
+    def __init__(self, driven: int, reaction: int = -1) -> None: ...
+class CoordinateOutput:
+    def __init__(self, c: Coord) -> None: ...
+class PointOutput:
+    def __init__(self, p: Point) -> None: ...
+
+class ModelDescription:
+    def __init__(self, nq: int) -> None: ...
+    gravity: F64
+    nq: int
+    n_constraints: int
+    n_inputs: int
+    n_outputs: int
+    def add(self, item: object) -> None: ...
+
+class Model:
+    def __init__(self, description: ModelDescription) -> None: ...
+    nq: int
+    n_constraints: int
+    n_inputs: int
+    n_outputs: int
+    input_matrix: F64
+
+class ModelData:
+    def __init__(self, model: Model) -> None: ...
+    M: F64
+    g: F64
+    Kt: F64
+    Ct: F64
+    Phi: F64
+    B: F64
+    dBv_dq: F64
+    y: F64
+    D: F64
+
+def evaluate(model: Model, data: ModelData, q: ArrayLike, v: ArrayLike, a: ArrayLike, lam: ArrayLike,
+             t: float, request: int) -> None: ...
+
+class KinematicsResult:
+    q: F64
+    converged: bool
+    iterations: int
+    residual: float
+    message: str
+
+class EquilibriumResult:
+    q: F64
+    lam: F64
+    u: F64
+    converged: bool
+    iterations: int
+    residual: float
+    message: str
+
+class EquilibriumRate:
+    q_dot: F64
+    lam_dot: F64
+    u_dot: F64
+    ok: bool
+    message: str
+
+class ZeroDynamics:
+    lam: F64
+    u: F64
+    N: F64
+    W: F64
+    Mz: F64
+    Cz: F64
+    Kz: F64
+    poles: NDArray[np.complex128]
+    ok: bool
+    message: str
+
+def solve_kinematics(model: Model, y_d: ArrayLike, q_guess: ArrayLike, tol: float = ..., max_iter: int = ...
+                     ) -> KinematicsResult: ...
+def solve_static_equilibrium(model: Model, y_d: ArrayLike, t: float, q_guess: ArrayLike, tol: float = ...,
+                             max_iter: int = ...) -> EquilibriumResult: ...
+def equilibrium_rate(model: Model, q: ArrayLike, lam: ArrayLike, y_d_dot: ArrayLike, t: float
+                     ) -> EquilibriumRate: ...
+def zero_dynamics(model: Model, q: ArrayLike, t: float = ..., rest_tol: float = ...) -> ZeroDynamics: ...

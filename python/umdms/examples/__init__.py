@@ -1,0 +1,11 @@
+"""Ready-made models; each is built with the public :class:`umdms.ModelBuilder`."""
+from .cart_three_arms import (
+    cart_three_arms,
+    cart_three_arms_data,
+    cart_three_arms_initial_configuration,
+    cart_three_arms_relative,
+    cart_three_arms_absolute,
+)
+
+__all__ = ["cart_three_arms", "cart_three_arms_data", "cart_three_arms_initial_configuration",
+           "cart_three_arms_relative", "cart_three_arms_absolute"]

@@ -1,0 +1,461 @@
+"""Model building: a planar multibody system in absolute nodal coordinates.
+
+A *node* owns any subset of the planar coordinates ``x``, ``y``, ``theta``. Each coordinate it owns
+is either free (it becomes an entry of ``q``) or fixed to ground (``umdms.fixed(value)``: it keeps
+that value and is not in ``q``). ``q`` is the concatenation of the free coordinates, node by node in
+insertion order, and within a node in the order x, y, theta.
+
+Example (a pendulum hinged to ground)::
+
+    b = umdms.ModelBuilder("pendulum")
+    b.add_node("O", x=umdms.fixed(0.0), y=umdms.fixed(0.0))
+    b.add_node("A", x=0.0, y=0.0, theta=-1.0)
+    b.add_rigid_body("A", mass=1.0, com=(0.5, 0.0), inertia=1 / 12)
+    b.add_hinge("O", "A")
+    b.set_gravity((0.0, -9.81))
+    b.add_torque_input("A", name="T")
+    b.add_point_output("A", offset=(1.0, 0.0), name="tip")
+    model = b.build()
+
+Every ``add_*`` checks its arguments at once and raises ``ValueError``/``TypeError`` naming the
+problem; ``build()`` returns an immutable :class:`Model`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from . import _core
+from ._checks import as_vector, finite_number, nonnegative_number, vec2
+
+__all__ = ["fixed", "Fixed", "ModelBuilder", "Model", "Evaluation"]
+
+AXES = ("x", "y", "theta")
+
+
+@dataclass(frozen=True)
+class Fixed:
+    """A coordinate fixed to ground at ``value`` (it is not part of ``q``)."""
+
+    value: float
+
+
+def fixed(value: float = 0.0) -> Fixed:
+    """Mark a nodal coordinate as fixed to ground at ``value``."""
+    return Fixed(finite_number(value, "fixed value"))
+
+
+def coordinate_name(node: str, axis: str) -> str:
+    """``x1``, ``theta2`` for numbered nodes (the paper's names), ``cart.x`` otherwise."""
+    return f"{axis}{node}" if node.isdigit() else f"{node}.{axis}"
+
+
+class ModelBuilder:
+    """Collects nodes, elements, constraints, inputs and outputs; :meth:`build` makes the model.
+
+    Constraint rows, input columns and output rows follow the order of the ``add_*`` calls.
+    """
+
+    def __init__(self, name: str = "model") -> None:
+        if not isinstance(name, str) or not name:
+            raise TypeError("name must be a non-empty string")
+        self._name = name
+        self._nodes: dict[str, dict[str, float | Fixed]] = {}
+        self._calls: list[tuple[str, dict[str, Any]]] = []
+        self._gravity = (0.0, 0.0)
+        self._constraint_names: list[str] = []
+        self._input_names: list[str] = []
+        self._output_names: list[str] = []
+        self._fixed_coords: set[tuple[str, str]] = set()
+        self._forced_coords: set[tuple[str, str]] = set()
+
+    # ------------------------------------------------------------------ nodes
+    def add_node(self, name: str, *, x: float | Fixed | None = None, y: float | Fixed | None = None,
+                 theta: float | Fixed | None = None) -> str:
+        """Add a node owning the coordinates that are not ``None``.
+
+        A number makes the coordinate free with that reference value (used as ``Model.q_ref``, the
+        starting guess of kinematic solves); ``fixed(v)`` grounds it at ``v``. Returns ``name``.
+        """
+        if not isinstance(name, str) or not name:
+            raise TypeError(f"node name must be a non-empty string, got {name!r}")
+        if name in self._nodes:
+            raise ValueError(f"node {name!r} already exists (every node name, and so every coordinate, once)")
+        coords: dict[str, float | Fixed] = {}
+        for axis, val in zip(AXES, (x, y, theta)):
+            if val is None:
+                continue
+            coords[axis] = val if isinstance(val, Fixed) else finite_number(val, f"node {name!r} {axis}")
+        if not coords:
+            raise ValueError(f"node {name!r} owns no coordinate: give at least one of x, y, theta")
+        self._nodes[name] = coords
+        self._record("add_node", name=name, x=x, y=y, theta=theta)
+        return name
+
+    def set_gravity(self, gravity: Sequence[float]) -> None:
+        """Gravitational acceleration (g_x, g_y) acting on rigid bodies and point masses."""
+        self._gravity = vec2(gravity, "gravity")
+        self._record("set_gravity", gravity=list(self._gravity))
+
+    # ------------------------------------------------------------------ elements
+    def add_rigid_body(self, node: str, *, mass: float, com: Sequence[float] = (0.0, 0.0),
+                       inertia: float) -> None:
+        """Rigid body on a node with x, y, theta: ``com`` in the body frame, ``inertia`` about the com."""
+        self._need(node, ("x", "y", "theta"), "rigid body")
+        m = nonnegative_number(mass, "mass")
+        j = nonnegative_number(inertia, "inertia")
+        self._record("add_rigid_body", node=node, mass=m, com=list(vec2(com, "com")), inertia=j)
+
+    def add_point_mass(self, node: str, *, mass: float) -> None:
+        """Point mass on a node with x and y (either may be fixed)."""
+        self._need(node, ("x", "y"), "point mass")
+        self._record("add_point_mass", node=node, mass=nonnegative_number(mass, "mass"))
+
+    def add_rotational_spring(self, a: str, b: str, *, stiffness: float, damping: float = 0.0,
+                              rest_angle: float = 0.0) -> None:
+        """Spring–damper between rotations: torque on b = −k(θb − θa − rest) − d(θ̇b − θ̇a), reaction on a."""
+        self._two_nodes(a, b, ("theta",), "rotational spring")
+        self._record("add_rotational_spring", a=a, b=b, stiffness=nonnegative_number(stiffness, "stiffness"),
+                     damping=nonnegative_number(damping, "damping"),
+                     rest_angle=finite_number(rest_angle, "rest_angle"))
+
+    def add_translational_spring(self, a: str, b: str, *, stiffness: float, damping: float = 0.0,
+                                 rest_length: float, offset_a: Sequence[float] = (0.0, 0.0),
+                                 offset_b: Sequence[float] = (0.0, 0.0)) -> None:
+        """Spring–damper along the line between two material points (node + body-frame offset)."""
+        self._two_nodes(a, b, ("x", "y"), "translational spring")
+        oa, ob = vec2(offset_a, "offset_a"), vec2(offset_b, "offset_b")
+        self._point_ok(a, oa, "translational spring")
+        self._point_ok(b, ob, "translational spring")
+        self._record("add_translational_spring", a=a, b=b, stiffness=nonnegative_number(stiffness, "stiffness"),
+                     damping=nonnegative_number(damping, "damping"),
+                     rest_length=nonnegative_number(rest_length, "rest_length"),
+                     offset_a=list(oa), offset_b=list(ob))
+
+    # ------------------------------------------------------------------ constraints
+    def add_rigid_offset(self, node: str, *, on: str, offset: Sequence[float]) -> None:
+        """Fix the translation of ``node`` to the rotation node ``on`` at a body-frame offset (2 rows)."""
+        self._two_nodes(node, on, ("x", "y"), "rigid offset")
+        self._need(on, ("x", "y", "theta"), "rigid offset")
+        self._record("add_rigid_offset", node=node, on=on, offset=list(vec2(offset, "offset")))
+        self._constraint_names += [f"rigid_offset({node} on {on}).{c}" for c in "xy"]
+
+    def add_hinge(self, a: str, b: str) -> None:
+        """The two nodes share their translation (2 rows)."""
+        self._two_nodes(a, b, ("x", "y"), "hinge")
+        self._record("add_hinge", a=a, b=b)
+        self._constraint_names += [f"hinge({a}, {b}).{c}" for c in "xy"]
+
+    def add_fixed_coordinate(self, node: str, axis: str, value: float | None = None) -> None:
+        """Constrain one free coordinate to ``value`` (default: its reference value), 1 row."""
+        self._need_free(node, axis, "fixed coordinate")
+        if (node, axis) in self._fixed_coords:
+            raise ValueError(f"coordinate {coordinate_name(node, axis)} is already constrained by a fixed coordinate")
+        v = self._nodes[node][axis] if value is None else finite_number(value, "value")
+        self._fixed_coords.add((node, axis))
+        self._record("add_fixed_coordinate", node=node, axis=axis, value=float(v))
+        self._constraint_names.append(f"fixed({coordinate_name(node, axis)})")
+
+    def add_slider(self, node: str, *, origin: Sequence[float] = (0.0, 0.0),
+                   direction: Sequence[float] = (1.0, 0.0)) -> None:
+        """Keep the translation of ``node`` on the ground line through ``origin`` along ``direction`` (1 row)."""
+        self._need(node, ("x", "y"), "slider")
+        dx, dy = vec2(direction, "direction")
+        if math.hypot(dx, dy) == 0.0:
+            raise ValueError("direction must be non-zero")
+        self._record("add_slider", node=node, origin=list(vec2(origin, "origin")), direction=[dx, dy])
+        self._constraint_names.append(f"slider({node})")
+
+    # ------------------------------------------------------------------ inputs and outputs
+    def add_force_input(self, node: str, axis: str, *, name: str) -> None:
+        """Input force (or torque, for axis theta) on one free coordinate."""
+        self._need_free(node, axis, "force input")
+        if (node, axis) in self._forced_coords:
+            raise ValueError(f"coordinate {coordinate_name(node, axis)} already has a force input")
+        self._new_name(name, self._input_names, "input")
+        self._forced_coords.add((node, axis))
+        self._record("add_force_input", node=node, axis=axis, name=name)
+
+    def add_torque_input(self, node: str, *, reaction: str | None = None, name: str) -> None:
+        """Torque on the rotation of ``node`` with its reaction on ``reaction`` (None: on ground).
+
+        A reaction node whose theta is fixed to ground (a cart on a rail) passes the reaction to ground.
+        """
+        self._need_free(node, "theta", "torque input")
+        if reaction is not None:
+            self._two_nodes(node, reaction, ("theta",), "torque input")
+        self._new_name(name, self._input_names, "input")
+        self._record("add_torque_input", node=node, reaction=reaction, name=name)
+
+    def add_coordinate_output(self, node: str, axis: str, *, name: str) -> None:
+        """Output y_i = one coordinate of a node."""
+        self._need(node, (axis,), "coordinate output")
+        self._new_name(name, self._output_names, "output")
+        self._record("add_coordinate_output", node=node, axis=axis, name=name)
+
+    def add_point_output(self, node: str, *, offset: Sequence[float] = (0.0, 0.0), name: str) -> None:
+        """Two outputs, ``name_x`` and ``name_y``: a material point of the node (body-frame offset)."""
+        self._need(node, ("x", "y"), "point output")
+        off = vec2(offset, "offset")
+        self._point_ok(node, off, "point output")
+        if not isinstance(name, str) or not name:
+            raise TypeError("output name must be a non-empty string")
+        for n in (f"{name}_x", f"{name}_y"):
+            if n in self._output_names:
+                raise ValueError(f"output name {n!r} is used twice")
+        self._output_names += [f"{name}_x", f"{name}_y"]
+        self._record("add_point_output", node=node, offset=list(off), name=name)
+
+    # ------------------------------------------------------------------ build
+    def build(self) -> "Model":
+        """The immutable model (validated again in C++)."""
+        index: dict[tuple[str, str], int] = {}
+        q_ref: list[float] = []
+        for node, coords in self._nodes.items():
+            for axis in AXES:
+                val = coords.get(axis)
+                if val is not None and not isinstance(val, Fixed):
+                    index[(node, axis)] = len(q_ref)
+                    q_ref.append(float(val))
+        if not q_ref:
+            raise ValueError("the model has no free coordinate")
+
+        def coord(node: str, axis: str) -> _core.Coord:
+            val = self._nodes[node].get(axis)
+            if isinstance(val, Fixed):
+                return _core.Coord.fixed(val.value)
+            if val is None:  # a node without rotation: its material points have zero offset
+                return _core.Coord.fixed(0.0)
+            return _core.Coord.free(index[(node, axis)])
+
+        def point(node: str, offset: Sequence[float]) -> _core.Point:
+            return _core.Point(coord(node, "x"), coord(node, "y"), coord(node, "theta"), np.asarray(offset))
+
+        desc = _core.ModelDescription(len(q_ref))
+        desc.gravity = np.asarray(self._gravity)
+        for kind, kw in self._calls:
+            if kind == "add_rigid_body":
+                n = kw["node"]
+                desc.add(_core.RigidBody(coord(n, "x"), coord(n, "y"), coord(n, "theta"), kw["mass"],
+                                         np.asarray(kw["com"]), kw["inertia"]))
+            elif kind == "add_point_mass":
+                desc.add(_core.PointMass(coord(kw["node"], "x"), coord(kw["node"], "y"), kw["mass"]))
+            elif kind == "add_rotational_spring":
+                desc.add(_core.RotationalSpring(coord(kw["a"], "theta"), coord(kw["b"], "theta"),
+                                                kw["stiffness"], kw["damping"], kw["rest_angle"]))
+            elif kind == "add_translational_spring":
+                desc.add(_core.TranslationalSpring(point(kw["a"], kw["offset_a"]), point(kw["b"], kw["offset_b"]),
+                                                   kw["stiffness"], kw["damping"], kw["rest_length"]))
+            elif kind == "add_rigid_offset":
+                t, r = kw["node"], kw["on"]
+                desc.add(_core.RigidOffset(coord(t, "x"), coord(t, "y"), coord(r, "x"), coord(r, "y"),
+                                           coord(r, "theta"), np.asarray(kw["offset"])))
+            elif kind == "add_hinge":
+                a, b = kw["a"], kw["b"]
+                desc.add(_core.Hinge(coord(a, "x"), coord(a, "y"), coord(b, "x"), coord(b, "y")))
+            elif kind == "add_fixed_coordinate":
+                desc.add(_core.FixedCoordinate(coord(kw["node"], kw["axis"]), kw["value"]))
+            elif kind == "add_slider":
+                d = np.asarray(kw["direction"], dtype=float)
+                desc.add(_core.Slider(coord(kw["node"], "x"), coord(kw["node"], "y"), np.asarray(kw["origin"]),
+                                      np.array([-d[1], d[0]])))
+            elif kind == "add_force_input":
+                desc.add(_core.ForceInput(index[(kw["node"], kw["axis"])]))
+            elif kind == "add_torque_input":
+                reaction = kw["reaction"]
+                ridx = index.get((reaction, "theta"), -1) if reaction is not None else -1
+                desc.add(_core.TorqueInput(index[(kw["node"], "theta")], ridx))
+            elif kind == "add_coordinate_output":
+                desc.add(_core.CoordinateOutput(coord(kw["node"], kw["axis"])))
+            elif kind == "add_point_output":
+                desc.add(_core.PointOutput(point(kw["node"], kw["offset"])))
+        core = _core.Model(desc)
+        names = [coordinate_name(n, a) for (n, a) in index]
+        return Model(self._name, core, np.array(q_ref), names, list(self._constraint_names),
+                     list(self._input_names), list(self._output_names), index, self.spec())
+
+    def spec(self) -> dict[str, Any]:
+        """JSON-able record of the calls made so far; :meth:`Model.from_spec` replays it."""
+        def enc(v: Any) -> Any:
+            return {"fixed": v.value} if isinstance(v, Fixed) else v
+        return {"name": self._name,
+                "calls": [[k, {key: enc(v) for key, v in kw.items()}] for k, kw in self._calls]}
+
+    # ------------------------------------------------------------------ checks
+    def _record(self, kind: str, **kw: Any) -> None:
+        self._calls.append((kind, kw))
+
+    def _node(self, node: str, what: str) -> dict[str, float | Fixed]:
+        if not isinstance(node, str):
+            raise TypeError(f"{what}: node must be a node name (str), got {node!r}")
+        if node not in self._nodes:
+            raise ValueError(f"{what}: unknown node {node!r} (add it with add_node first)")
+        return self._nodes[node]
+
+    def _need(self, node: str, axes: Iterable[str], what: str) -> None:
+        coords = self._node(node, what)
+        for axis in axes:
+            if axis not in AXES:
+                raise ValueError(f"{what}: axis must be one of {AXES}, got {axis!r}")
+            if axis not in coords:
+                raise ValueError(f"{what}: node {node!r} has no coordinate {axis!r} "
+                                 f"(it owns {', '.join(coords)})")
+
+    def _need_free(self, node: str, axis: str, what: str) -> None:
+        self._need(node, (axis,), what)
+        if isinstance(self._nodes[node][axis], Fixed):
+            raise ValueError(f"{what}: coordinate {coordinate_name(node, axis)} is fixed to ground, not free")
+
+    def _two_nodes(self, a: str, b: str, axes: Iterable[str], what: str) -> None:
+        axes = tuple(axes)
+        self._need(a, axes, what)
+        self._need(b, axes, what)
+        if a == b:
+            raise ValueError(f"{what}: node {a!r} is used twice (the same coordinates on both sides)")
+
+    def _point_ok(self, node: str, offset: tuple[float, float], what: str) -> None:
+        if "theta" not in self._nodes[node] and offset != (0.0, 0.0):
+            raise ValueError(f"{what}: node {node!r} has no rotation, so the offset must be (0, 0)")
+
+    @staticmethod
+    def _new_name(name: str, names: list[str], what: str) -> None:
+        if not isinstance(name, str) or not name:
+            raise TypeError(f"{what} name must be a non-empty string, got {name!r}")
+        if name in names:
+            raise ValueError(f"{what} name {name!r} is used twice")
+        names.append(name)
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Result of :meth:`Model.evaluate` (copies; ``None`` where not requested).
+
+    Shapes: M, Kt, Ct (r, r); g (r,); Phi (m,); B, dBv_dq (m, r); y (n_y,); D (n_y, r); A (r, s).
+    """
+
+    M: np.ndarray | None = None
+    g: np.ndarray | None = None
+    Kt: np.ndarray | None = None
+    Ct: np.ndarray | None = None
+    Phi: np.ndarray | None = None
+    B: np.ndarray | None = None
+    dBv_dq: np.ndarray | None = None
+    y: np.ndarray | None = None
+    D: np.ndarray | None = None
+    A: np.ndarray | None = None
+
+
+_REQUEST = {"M": _core.MASS, "g": _core.FORCES, "Kt": _core.TANGENT, "Ct": _core.TANGENT,
+            "Phi": _core.CONSTRAINTS, "B": _core.CONSTRAINTS, "dBv_dq": _core.CONSTRAINT_RATE,
+            "y": _core.OUTPUTS, "D": _core.OUTPUTS, "A": 0}
+
+
+class Model:
+    """Immutable planar multibody model (build it with :class:`ModelBuilder`).
+
+    Attributes: ``name``; ``nq`` (r), ``n_constraints`` (m), ``n_inputs`` (s), ``n_outputs``;
+    ``coordinate_names`` (r), ``constraint_names`` (m), ``input_names`` (s), ``output_names``;
+    ``q_ref`` (r,) the reference configuration of the builder; ``A`` (r, s) the input matrix;
+    ``core`` the C++ model (``umdms._core.Model``).
+    """
+
+    def __init__(self, name: str, core: _core.Model, q_ref: np.ndarray, coordinate_names: list[str],
+                 constraint_names: list[str], input_names: list[str], output_names: list[str],
+                 index: Mapping[tuple[str, str], int], spec: dict[str, Any]) -> None:
+        self.name = name
+        self.core = core
+        self._q_ref = q_ref
+        self._q_ref.setflags(write=False)
+        self.coordinate_names = tuple(coordinate_names)
+        self.constraint_names = tuple(constraint_names)
+        self.input_names = tuple(input_names)
+        self.output_names = tuple(output_names)
+        self._index = dict(index)
+        self._spec = spec
+        self._A = core.input_matrix
+        self._A.setflags(write=False)
+
+    # sizes
+    nq = property(lambda self: self.core.nq, doc="r, the number of free coordinates")
+    n_constraints = property(lambda self: self.core.n_constraints, doc="m, the number of constraint rows")
+    n_inputs = property(lambda self: self.core.n_inputs, doc="s, the number of inputs")
+    n_outputs = property(lambda self: self.core.n_outputs, doc="the number of outputs")
+    q_ref = property(lambda self: self._q_ref, doc="reference configuration (r,), read-only")
+    A = property(lambda self: self._A, doc="input matrix A (r, s), read-only")
+
+    def index(self, node: str, axis: str) -> int:
+        """Position in q of the free coordinate ``axis`` of ``node``."""
+        try:
+            return self._index[(node, axis)]
+        except KeyError:
+            raise ValueError(f"node {node!r} has no free coordinate {axis!r}") from None
+
+    def degrees_of_freedom(self, q: Any = None) -> int:
+        """r − rank B(q) (at ``q_ref`` by default)."""
+        B = self.evaluate(self.q_ref if q is None else q, what=("B",)).B
+        return self.nq - (int(np.linalg.matrix_rank(B)) if B.size else 0)
+
+    def new_data(self) -> _core.ModelData:
+        """A fresh workspace for :func:`umdms._core.evaluate` (one per thread)."""
+        return _core.ModelData(self.core)
+
+    def evaluate(self, q: Any, v: Any = None, a: Any = None, lam: Any = None, t: float = 0.0,
+                 what: Sequence[str] = ("M", "g", "Kt", "Ct", "Phi", "B", "dBv_dq", "y", "D", "A")
+                 ) -> Evaluation:
+        """Evaluate the requested quantities at (q, v = q̇, a = q̈, λ, t); omitted v, a, λ are zero.
+
+        ``Kt`` = ∂(M a + g + Bᵀλ)/∂q, ``Ct`` = ∂g/∂v, ``dBv_dq`` = ∂(B v)/∂q. Returns copies.
+        """
+        r, m = self.nq, self.n_constraints
+        q = as_vector(q, r, "q")
+        v = np.zeros(r) if v is None else as_vector(v, r, "v")
+        a = np.zeros(r) if a is None else as_vector(a, r, "a")
+        lam = np.zeros(m) if lam is None else as_vector(lam, m, "lam")
+        if isinstance(what, str):
+            what = (what,)
+        request = 0
+        for w in what:
+            if w not in _REQUEST:
+                raise ValueError(f"what: unknown quantity {w!r}; choose from {sorted(_REQUEST)}")
+            request |= _REQUEST[w]
+        data = self.new_data()
+        _core.evaluate(self.core, data, q, v, a, lam, finite_number(t, "t"), request)
+        out = {w: (self._A.copy() if w == "A" else getattr(data, w)) for w in what}
+        return Evaluation(**out)
+
+    def spec(self) -> dict[str, Any]:
+        """JSON-able description; ``Model.from_spec(model.spec())`` rebuilds an equal model."""
+        return self._spec
+
+    @staticmethod
+    def from_spec(spec: Mapping[str, Any]) -> "Model":
+        """Rebuild a model from :meth:`spec` output."""
+        if not isinstance(spec, Mapping) or "calls" not in spec:
+            raise TypeError("spec must be a mapping with 'name' and 'calls' (from Model.spec())")
+        b = ModelBuilder(spec.get("name", "model"))
+        for kind, kw in spec["calls"]:
+            if not kind.startswith(("add_", "set_")) or not hasattr(b, kind):
+                raise ValueError(f"spec: unknown call {kind!r}")
+            kw = {k: (Fixed(v["fixed"]) if isinstance(v, Mapping) and "fixed" in v else v) for k, v in kw.items()}
+            if kind == "add_node":
+                name = kw.pop("name")
+                b.add_node(name, **kw)
+            elif kind in ("add_force_input", "add_fixed_coordinate", "add_coordinate_output"):
+                node, axis = kw.pop("node"), kw.pop("axis")
+                getattr(b, kind)(node, axis, **kw)
+            elif kind in ("add_hinge", "add_rotational_spring", "add_translational_spring"):
+                a, bb = kw.pop("a"), kw.pop("b")
+                getattr(b, kind)(a, bb, **kw)
+            elif kind == "set_gravity":
+                b.set_gravity(kw["gravity"])
+            else:
+                node = kw.pop("node")
+                getattr(b, kind)(node, **kw)
+        return b.build()
+
+    def __repr__(self) -> str:
+        return (f"<umdms.Model {self.name!r}: r={self.nq}, m={self.n_constraints}, s={self.n_inputs}, "
+                f"outputs={self.n_outputs}>")

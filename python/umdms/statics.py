@@ -1,0 +1,109 @@
+"""Configurations with the outputs prescribed (paper section 5) and the linearized zero dynamics."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from . import _core
+from ._checks import as_vector, finite_number, positive_int
+from .model import Model
+
+__all__ = ["solve_kinematics", "static_equilibrium", "equilibrium_rate", "Equilibrium", "ZeroDynamics",
+           "zero_dynamics", "zero_dynamics_poles"]
+
+
+def _tol(tol: Any) -> float:
+    tol = finite_number(tol, "tol")
+    if tol <= 0:
+        raise ValueError(f"tol must be > 0, got {tol}")
+    return tol
+
+
+def solve_kinematics(model: Model, y_d: Any, q_guess: Any = None, *, tol: float = 1e-12,
+                     max_iter: int = 100) -> np.ndarray:
+    """q (r,) on Φ(q) = 0 with y(q) = y_d (n_y,), the solution nearest to ``q_guess`` (default ``q_ref``).
+
+    Damped least-squares Newton: where outputs and constraints leave freedom (an underactuated
+    system), the least-norm steps keep the unconstrained motion close to the guess.
+    Raises ValueError when the target is out of reach (the iteration stalls with a residual).
+    """
+    y_d = as_vector(y_d, model.n_outputs, "y_d")
+    q0 = model.q_ref if q_guess is None else as_vector(q_guess, model.nq, "q_guess")
+    res = _core.solve_kinematics(model.core, y_d, q0, _tol(tol), positive_int(max_iter, "max_iter"))
+    if not res.converged:
+        raise ValueError(f"y_d = {y_d.tolist()} is not reachable: {res.message}")
+    return res.q
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """Static equilibrium (26): q (r,), lam (m,), u (s,); Newton iterations and the scaled residual."""
+
+    q: np.ndarray
+    lam: np.ndarray
+    u: np.ndarray
+    iterations: int
+    residual: float
+
+
+def static_equilibrium(model: Model, y_d: Any, t: float = 0.0, q_guess: Any = None, *, tol: float = 1e-12,
+                       max_iter: int = 100) -> Equilibrium:
+    """Rigid-motion equilibrium with the outputs at ``y_d``: g(q, 0, t) + Bᵀλ − A u = 0, Φ = 0, y = y_d.
+
+    Needs as many outputs as inputs. Raises ValueError if the target is unreachable or Newton fails.
+    """
+    if model.n_outputs != model.n_inputs:
+        raise ValueError(f"model: static equilibrium needs n_outputs == n_inputs, got {model.n_outputs} "
+                         f"outputs and {model.n_inputs} inputs")
+    y_d = as_vector(y_d, model.n_outputs, "y_d")
+    q0 = model.q_ref if q_guess is None else as_vector(q_guess, model.nq, "q_guess")
+    res = _core.solve_static_equilibrium(model.core, y_d, finite_number(t, "t"), q0, _tol(tol),
+                                         positive_int(max_iter, "max_iter"))
+    if not res.converged:
+        raise ValueError(f"no static equilibrium at y_d = {y_d.tolist()}: {res.message}")
+    return Equilibrium(res.q, res.lam, res.u, res.iterations, res.residual)
+
+
+def equilibrium_rate(model: Model, eq: Equilibrium, y_d_dot: Any, t: float = 0.0
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(q̇_e (r,), λ̇ (m,), u̇ (s,)) of the equilibrium motion for ẏ_d (n_y,): eqs. (30–32)."""
+    rate = _core.equilibrium_rate(model.core, as_vector(eq.q, model.nq, "eq.q"),
+                                  as_vector(eq.lam, model.n_constraints, "eq.lam"),
+                                  as_vector(y_d_dot, model.n_outputs, "y_d_dot"), finite_number(t, "t"))
+    if not rate.ok:
+        raise ValueError(f"equilibrium rate: {rate.message}")
+    return rate.q_dot, rate.lam_dot, rate.u_dot
+
+
+@dataclass(frozen=True)
+class ZeroDynamics:
+    """Linearized zero dynamics at a rest configuration: det(s² Mz + s Cz + Kz) = 0.
+
+    N (r, n_z) spans the motions with constraints and outputs fixed; W (r, n_z) the projections that
+    eliminate λ and u; Mz, Cz, Kz = Wᵀ(M, C_t, K_t)N; poles ascending by real part; lam, u the
+    equilibrium multipliers and inputs at q.
+    """
+
+    poles: np.ndarray
+    N: np.ndarray
+    W: np.ndarray
+    Mz: np.ndarray
+    Cz: np.ndarray
+    Kz: np.ndarray
+    lam: np.ndarray
+    u: np.ndarray
+
+
+def zero_dynamics(model: Model, q: Any, t: float = 0.0) -> ZeroDynamics:
+    """Linearized zero dynamics (outputs fixed) at the rest configuration ``q`` (r,)."""
+    z = _core.zero_dynamics(model.core, as_vector(q, model.nq, "q"), finite_number(t, "t"), 1e-8)
+    if not z.ok:
+        raise ValueError(f"q: {z.message}")
+    return ZeroDynamics(np.asarray(z.poles, dtype=complex), z.N, z.W, z.Mz, z.Cz, z.Kz, z.lam, z.u)
+
+
+def zero_dynamics_poles(model: Model, q: Any, t: float = 0.0) -> np.ndarray:
+    """Poles (complex, rad/s, ascending real part) of the linearized zero dynamics at rest configuration q."""
+    return zero_dynamics(model, q, t).poles

@@ -1,0 +1,25 @@
+"""Central finite differences and comparisons shared by the tests."""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+
+def central_jacobian(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, eps: float = 1e-6) -> np.ndarray:
+    """∂f/∂x by central differences, columns by coordinate."""
+    x = np.asarray(x, dtype=float)
+    f0 = np.atleast_1d(f(x))
+    J = np.zeros((f0.size, x.size))
+    for j in range(x.size):
+        dx = np.zeros_like(x)
+        dx[j] = eps
+        J[:, j] = (np.atleast_1d(f(x + dx)) - np.atleast_1d(f(x - dx))) / (2 * eps)
+    return J
+
+
+def rel_error(analytic: np.ndarray, reference: np.ndarray) -> float:
+    """‖analytic − reference‖ / ‖reference‖ (Frobenius); absolute when the reference is zero."""
+    diff = np.linalg.norm(np.asarray(analytic) - np.asarray(reference))
+    scale = np.linalg.norm(reference)
+    return float(diff / scale) if scale > 0 else float(diff)

@@ -1,0 +1,24 @@
+"""The command line prints the model check."""
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+
+from umdms.cli import main
+
+
+def test_check_cart_three_arms_prints_structure_configuration_and_poles(capsys):
+    assert main(["check", "cart-three-arms"]) == 0
+    out = capsys.readouterr().out
+    assert "r = 16, constraints m = 12, inputs s = 3" in out
+    assert "degrees of freedom r - rank B = 4" in out
+    assert re.search(r"alpha1 = 114\.2952 deg, alpha2 = -138\.5904 deg, beta = 0\.0000 deg", out)
+    poles = [float(p) for p in re.search(r"poles \(rad/s\): (\S+), (\S+)", out).groups()]
+    assert abs(poles[0] + 24.7932) < 1e-3 and abs(poles[1] - 28.3017) < 1e-3
+
+
+def test_module_entry_point_rejects_an_unknown_example():
+    proc = subprocess.run([sys.executable, "-m", "umdms", "check", "no-such-model"], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "invalid choice" in proc.stderr

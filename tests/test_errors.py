@@ -1,0 +1,147 @@
+"""Bad input raises ValueError or TypeError naming the problem; nothing crashes the interpreter."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import umdms
+from umdms import _core, fixed
+from umdms.examples import cart_three_arms
+
+
+def builder():
+    b = umdms.ModelBuilder()
+    b.add_node("A", x=0.0, y=0.0, theta=0.0)
+    b.add_node("T", x=1.0, y=0.0)
+    return b
+
+
+def test_unknown_node():
+    with pytest.raises(ValueError, match="unknown node 'Z'"):
+        builder().add_hinge("A", "Z")
+    with pytest.raises(ValueError, match="unknown node 'Z'"):
+        builder().add_rigid_body("Z", mass=1.0, inertia=1.0)
+
+
+def test_a_coordinate_used_twice():
+    b = builder()
+    with pytest.raises(ValueError, match="node 'A' already exists"):
+        b.add_node("A", x=1.0)
+    with pytest.raises(ValueError, match="used twice"):
+        b.add_hinge("A", "A")
+    with pytest.raises(ValueError, match="used twice"):
+        b.add_rigid_offset("A", on="A", offset=(1.0, 0.0))
+    b.add_fixed_coordinate("A", "x")
+    with pytest.raises(ValueError, match="already constrained"):
+        b.add_fixed_coordinate("A", "x")
+    b.add_force_input("T", "x", name="F")
+    with pytest.raises(ValueError, match="already has a force input"):
+        b.add_force_input("T", "x", name="G")
+    with pytest.raises(ValueError, match="input name 'F' is used twice"):
+        b.add_torque_input("A", name="F")
+    # The C++ model checks the same on its own description.
+    d = _core.ModelDescription(3)
+    d.add(_core.Hinge(_core.Coord.free(0), _core.Coord.free(1), _core.Coord.free(0), _core.Coord.free(2)))
+    with pytest.raises(ValueError, match="used twice"):
+        _core.Model(d)
+
+
+def test_negative_mass_or_inertia():
+    with pytest.raises(ValueError, match="mass must be >= 0"):
+        builder().add_rigid_body("A", mass=-1.0, inertia=1.0)
+    with pytest.raises(ValueError, match="inertia must be >= 0"):
+        builder().add_rigid_body("A", mass=1.0, inertia=-0.1)
+    with pytest.raises(ValueError, match="mass must be >= 0"):
+        builder().add_point_mass("T", mass=-2.0)
+    d = _core.ModelDescription(3)
+    d.add(_core.RigidBody(_core.Coord.free(0), _core.Coord.free(1), _core.Coord.free(2), -1.0, np.zeros(2), 1.0))
+    with pytest.raises(ValueError, match="rigid body #0: mass"):
+        _core.Model(d)
+
+
+def test_constraint_on_a_missing_coordinate():
+    b = builder()
+    with pytest.raises(ValueError, match="node 'T' has no coordinate 'theta'"):
+        b.add_rigid_offset("A", on="T", offset=(1.0, 0.0))
+    with pytest.raises(ValueError, match="node 'T' has no coordinate 'theta'"):
+        b.add_fixed_coordinate("T", "theta")
+    with pytest.raises(ValueError, match="node 'T' has no coordinate 'theta'"):
+        b.add_rigid_body("T", mass=1.0, inertia=1.0)
+    b.add_node("C", x=0.0, y=fixed(0.0))
+    with pytest.raises(ValueError, match="fixed to ground, not free"):
+        b.add_fixed_coordinate("C", "y")
+    with pytest.raises(ValueError, match="has no rotation, so the offset must be"):
+        b.add_point_output("T", offset=(0.1, 0.0), name="p")
+    d = _core.ModelDescription(2)
+    d.add(_core.FixedCoordinate(_core.Coord.free(5), 0.0))
+    with pytest.raises(ValueError, match="outside q"):
+        _core.Model(d)
+
+
+def test_bad_numbers_and_types_in_the_builder():
+    b = builder()
+    with pytest.raises(TypeError, match="mass must be a real number"):
+        b.add_point_mass("T", mass="heavy")
+    with pytest.raises(ValueError, match="com must have shape"):
+        b.add_rigid_body("A", mass=1.0, com=(1.0, 2.0, 3.0), inertia=1.0)
+    with pytest.raises(ValueError, match="node 'B' x must be finite"):
+        b.add_node("B", x=float("nan"))
+    with pytest.raises(ValueError, match="owns no coordinate"):
+        b.add_node("E")
+    with pytest.raises(ValueError, match="direction must be non-zero"):
+        b.add_slider("T", direction=(0.0, 0.0))
+    with pytest.raises(TypeError, match="node must be a node name"):
+        b.add_hinge("A", 3)
+
+
+def test_wrong_shapes_and_nan_in_evaluation():
+    model = cart_three_arms()
+    q = model.q_ref
+    with pytest.raises(ValueError, match=r"q must have shape \(16,\)"):
+        model.evaluate(q[:-1])
+    with pytest.raises(ValueError, match=r"lam must have shape \(12,\)"):
+        model.evaluate(q, lam=np.zeros(3))
+    bad = q.copy()
+    bad[4] = np.nan
+    with pytest.raises(ValueError, match="q contains NaN"):
+        model.evaluate(bad)
+    with pytest.raises(TypeError, match="q must be an array of real numbers"):
+        model.evaluate(["a"] * 16)
+    with pytest.raises(ValueError, match="unknown quantity 'H'"):
+        model.evaluate(q, what=("H",))
+    # The raw binding checks too.
+    data = model.new_data()
+    z = np.zeros(16)
+    with pytest.raises(ValueError, match="q contains NaN"):
+        _core.evaluate(model.core, data, bad, z, z, np.zeros(12), 0.0, _core.ALL)
+    with pytest.raises(ValueError, match="lam must have length 12"):
+        _core.evaluate(model.core, data, q, z, z, np.zeros(11), 0.0, _core.ALL)
+    other = umdms.ModelBuilder()
+    other.add_node("A", x=0.0)
+    with pytest.raises(ValueError, match="another model"):
+        _core.evaluate(model.core, other.build().new_data(), q, z, z, np.zeros(12), 0.0, _core.ALL)
+
+
+def test_bad_arguments_to_statics():
+    model = cart_three_arms()
+    with pytest.raises(ValueError, match=r"y_d must have shape \(3,\)"):
+        umdms.solve_kinematics(model, [0.0, 0.5])
+    with pytest.raises(ValueError, match="tol must be > 0"):
+        umdms.solve_kinematics(model, [0.0, 0.5, 0.5], tol=0.0)
+    with pytest.raises(ValueError, match="max_iter must be >= 1"):
+        umdms.static_equilibrium(model, [0.0, 0.5, 0.5], max_iter=0)
+    with pytest.raises(ValueError, match="y_d contains NaN"):
+        umdms.static_equilibrium(model, [0.0, np.nan, 0.5])
+    b = umdms.ModelBuilder()
+    b.add_node("A", x=0.0, y=0.0)
+    b.add_point_mass("A", mass=1.0)
+    b.add_coordinate_output("A", "x", name="x")
+    with pytest.raises(ValueError, match="needs n_outputs == n_inputs"):
+        umdms.static_equilibrium(b.build(), [0.0])
+
+
+def test_spec_with_an_unknown_call():
+    with pytest.raises(ValueError, match="unknown call 'rm_everything'"):
+        umdms.Model.from_spec({"name": "x", "calls": [["rm_everything", {}]]})
+    with pytest.raises(TypeError, match="spec must be a mapping"):
+        umdms.Model.from_spec([1, 2])

@@ -1,0 +1,57 @@
+"""Every analytic tangent matrix against central finite differences of the quantity it differentiates."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import umdms
+from helpers import central_jacobian, rel_error
+from small_models import ALL
+
+MODELS = {**{k: f() for k, f in ALL.items()}, "cart_three_arms": umdms.examples.cart_three_arms()}
+TOL = 1e-6
+
+
+def random_state(model: umdms.Model, seed: int):
+    rng = np.random.default_rng(seed)
+    r, m = model.nq, model.n_constraints
+    q = model.q_ref + 0.3 * rng.standard_normal(r)
+    return q, rng.standard_normal(r), rng.standard_normal(r), rng.standard_normal(m)
+
+
+def check_tangents(model: umdms.Model, q, v, a, lam) -> dict[str, float]:
+    ev = model.evaluate(q, v, a, lam)
+
+    def residual(qq):
+        e = model.evaluate(qq, v, a, lam, what=("M", "g", "B"))
+        return e.M @ a + e.g + e.B.T @ lam
+
+    errors = {
+        "Kt": rel_error(ev.Kt, central_jacobian(residual, q)),
+        "Ct": rel_error(ev.Ct, central_jacobian(lambda vv: model.evaluate(q, vv, what="g").g, v)),
+        "B": rel_error(ev.B, central_jacobian(lambda qq: model.evaluate(qq, what="Phi").Phi, q)),
+        "dBv_dq": rel_error(ev.dBv_dq, central_jacobian(lambda qq: model.evaluate(qq, what="B").B @ v, q)),
+        "D": rel_error(ev.D, central_jacobian(lambda qq: model.evaluate(qq, what="y").y, q)),
+    }
+    return errors
+
+
+@pytest.mark.parametrize("name", sorted(MODELS))
+@settings(max_examples=8, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_tangents_match_central_differences(name, seed):
+    model = MODELS[name]
+    errors = check_tangents(model, *random_state(model, seed))
+    bad = {k: e for k, e in errors.items() if e > TOL}
+    assert not bad, f"{name}: relative errors above {TOL}: {bad}"
+
+
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_tangents_are_not_trivially_zero(name):
+    """The FD comparison would pass for a model that computes nothing: make sure something is there."""
+    model = MODELS[name]
+    ev = model.evaluate(*random_state(model, 1))
+    assert np.linalg.norm(ev.M) > 0
+    assert sum(np.linalg.norm(x) for x in (ev.g, ev.Kt, ev.B, ev.D)) > 0
