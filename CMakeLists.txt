@@ -25,7 +25,10 @@ find_package(pybind11 CONFIG REQUIRED)
 add_library(umdms_core STATIC
   cpp/src/model.cpp
   cpp/src/evaluate.cpp
-  cpp/src/statics.cpp)
+  cpp/src/statics.cpp
+  cpp/src/generalized_alpha.cpp
+  cpp/src/sensitivity.cpp
+  cpp/src/integrator.cpp)
 target_include_directories(umdms_core PUBLIC cpp/include)
 target_link_libraries(umdms_core PUBLIC Eigen3::Eigen)
 set_target_properties(umdms_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -51,7 +54,8 @@ endif()
 pybind11_add_module(_core
   cpp/bindings/module.cpp
   cpp/bindings/bind_model.cpp
-  cpp/bindings/bind_statics.cpp)
+  cpp/bindings/bind_statics.cpp
+  cpp/bindings/bind_integrator.cpp)
 target_link_libraries(_core PRIVATE umdms_core)
 install(TARGETS _core DESTINATION umdms)
 

@@ -70,7 +70,7 @@ def test_repeated_evaluation_is_identical_with_a_reused_workspace(model, q0):
     data = model.new_data()
     states = [(q0 + 0.1 * rng.standard_normal(16), rng.standard_normal(16), rng.standard_normal(16),
                rng.standard_normal(12)) for _ in range(3)]
-    names = ("M", "g", "Kt", "Ct", "Phi", "B", "dBv_dq", "y", "D")
+    names = ("M", "g", "Kt", "Ct", "Phi", "B", "dBv_dq", "dHv_dq", "y", "D")
 
     def run(state):
         _core.evaluate(model.core, data, *state, 0.0, _core.ALL)

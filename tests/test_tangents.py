@@ -33,6 +33,7 @@ def check_tangents(model: umdms.Model, q, v, a, lam) -> dict[str, float]:
         "Ct": rel_error(ev.Ct, central_jacobian(lambda vv: model.evaluate(q, vv, what="g").g, v)),
         "B": rel_error(ev.B, central_jacobian(lambda qq: model.evaluate(qq, what="Phi").Phi, q)),
         "dBv_dq": rel_error(ev.dBv_dq, central_jacobian(lambda qq: model.evaluate(qq, what="B").B @ v, q)),
+        "dHv_dq": rel_error(ev.dHv_dq, central_jacobian(lambda qq: model.evaluate(qq, v, what="dBv_dq").dBv_dq @ v, q)),
         "D": rel_error(ev.D, central_jacobian(lambda qq: model.evaluate(qq, what="y").y, q)),
     }
     return errors

@@ -157,6 +157,8 @@ void rigid_offset(const RigidOffset& c, const Eigen::Ref<const Vec>& q, const Ei
     LMat<2, 5> Hl = LMat<2, 5>::Zero();
     Hl.col(4) = Rc * L.v[4];
     L.add_rows<2>(d.dBv_dq, c.row, Hl);
+    Hl.col(4) = perp(Rc) * (L.v[4] * L.v[4]);  // H = R c θ̇²
+    L.add_rows<2>(d.dHv_dq, c.row, Hl);
   }
   if (req & kTangent) {
     LMat<5, 5> Kl = LMat<5, 5>::Zero();
@@ -214,7 +216,10 @@ void evaluate(const Model& model, ModelData& d, const Eigen::Ref<const Vec>& q,
     d.Phi.setZero();
     d.B.setZero();
   }
-  if (req & kConstraintRate) d.dBv_dq.setZero();
+  if (req & kConstraintRate) {
+    d.dBv_dq.setZero();
+    d.dHv_dq.setZero();
+  }
   if (req & kOutputs) {
     d.y.setZero();
     d.D.setZero();

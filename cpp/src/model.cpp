@@ -172,6 +172,7 @@ ModelData::ModelData(const Model& model) {
   Phi = Vec::Zero(m);
   B = Mat::Zero(m, r);
   dBv_dq = Mat::Zero(m, r);
+  dHv_dq = Mat::Zero(m, r);
   y = Vec::Zero(ny);
   D = Mat::Zero(ny, r);
 }

@@ -14,6 +14,15 @@ from .statics import (
     zero_dynamics,
     zero_dynamics_poles,
 )
+from .integrator import (
+    IntegrationError,
+    IntervalMap,
+    SimulationResult,
+    generalized_alpha_parameters,
+    interval_map,
+    project_state,
+    simulate,
+)
 from . import examples
 
 __version__ = "0.1.0"
@@ -21,5 +30,6 @@ __version__ = "0.1.0"
 __all__ = [
     "_core", "examples", "Evaluation", "Fixed", "Model", "ModelBuilder", "fixed", "Equilibrium",
     "ZeroDynamics", "equilibrium_rate", "solve_kinematics", "static_equilibrium", "zero_dynamics",
-    "zero_dynamics_poles", "__version__",
+    "zero_dynamics_poles", "IntegrationError", "IntervalMap", "SimulationResult", "generalized_alpha_parameters",
+    "interval_map", "project_state", "simulate", "__version__",
 ]

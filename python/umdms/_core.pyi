@@ -75,6 +75,7 @@ class ModelData:
     Phi: F64
     B: F64
     dBv_dq: F64
+    dHv_dq: F64
     y: F64
     D: F64
 

@@ -333,7 +333,7 @@ class ModelBuilder:
 class Evaluation:
     """Result of :meth:`Model.evaluate` (copies; ``None`` where not requested).
 
-    Shapes: M, Kt, Ct (r, r); g (r,); Phi (m,); B, dBv_dq (m, r); y (n_y,); D (n_y, r); A (r, s).
+    Shapes: M, Kt, Ct (r, r); g (r,); Phi (m,); B, dBv_dq, dHv_dq (m, r); y (n_y,); D (n_y, r); A (r, s).
     """
 
     M: np.ndarray | None = None
@@ -343,13 +343,14 @@ class Evaluation:
     Phi: np.ndarray | None = None
     B: np.ndarray | None = None
     dBv_dq: np.ndarray | None = None
+    dHv_dq: np.ndarray | None = None
     y: np.ndarray | None = None
     D: np.ndarray | None = None
     A: np.ndarray | None = None
 
 
 _REQUEST = {"M": _core.MASS, "g": _core.FORCES, "Kt": _core.TANGENT, "Ct": _core.TANGENT,
-            "Phi": _core.CONSTRAINTS, "B": _core.CONSTRAINTS, "dBv_dq": _core.CONSTRAINT_RATE,
+            "Phi": _core.CONSTRAINTS, "B": _core.CONSTRAINTS, "dBv_dq": _core.CONSTRAINT_RATE, "dHv_dq": _core.CONSTRAINT_RATE,
             "y": _core.OUTPUTS, "D": _core.OUTPUTS, "A": 0}
 
 
@@ -403,11 +404,12 @@ class Model:
         return _core.ModelData(self.core)
 
     def evaluate(self, q: Any, v: Any = None, a: Any = None, lam: Any = None, t: float = 0.0,
-                 what: Sequence[str] = ("M", "g", "Kt", "Ct", "Phi", "B", "dBv_dq", "y", "D", "A")
+                 what: Sequence[str] = ("M", "g", "Kt", "Ct", "Phi", "B", "dBv_dq", "dHv_dq", "y", "D", "A")
                  ) -> Evaluation:
         """Evaluate the requested quantities at (q, v = q̇, a = q̈, λ, t); omitted v, a, λ are zero.
 
-        ``Kt`` = ∂(M a + g + Bᵀλ)/∂q, ``Ct`` = ∂g/∂v, ``dBv_dq`` = ∂(B v)/∂q. Returns copies.
+        ``Kt`` = ∂(M a + g + Bᵀλ)/∂q, ``Ct`` = ∂g/∂v, ``dBv_dq`` = ∂(B v)/∂q,
+        ``dHv_dq`` = ∂[(∂(B v)/∂q) v]/∂q. Returns copies.
         """
         r, m = self.nq, self.n_constraints
         q = as_vector(q, r, "q")

@@ -141,7 +141,7 @@ enum Request : unsigned {
   kForces = 1u << 1,           // g
   kTangent = 1u << 2,          // K_t = ∂(M q̈ + g + Bᵀλ)/∂q and C_t = ∂g/∂q̇
   kConstraints = 1u << 3,      // Φ and B = ∂Φ/∂q
-  kConstraintRate = 1u << 4,   // ∂(B q̇)/∂q
+  kConstraintRate = 1u << 4,   // ∂(B q̇)/∂q and ∂[(∂(B q̇)/∂q) q̇]/∂q
   kOutputs = 1u << 5,          // y and D = ∂y/∂q
   kAll = 0x3fu,
 };
@@ -155,7 +155,8 @@ struct ModelData {
   Mat Ct;       // r × r
   Vec Phi;      // m
   Mat B;        // m × r
-  Mat dBv_dq;   // m × r
+  Mat dBv_dq;   // m × r, ∂(B v)/∂q
+  Mat dHv_dq;   // m × r, ∂H/∂q with H(q, v) = (∂(B v)/∂q) v (needed to differentiate the start solve)
   Vec y;        // n_y
   Mat D;        // n_y × r
 };

@@ -1,0 +1,174 @@
+// Generalized-α: parameters, a stepper object, simulation, the shooting-interval map, projection.
+#include <pybind11/eigen.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <memory>
+
+#include "checks.hpp"
+#include "umdms/integrator.hpp"
+
+namespace py = pybind11;
+using namespace umdms;
+using namespace pybind11::literals;
+using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+namespace {
+
+IntegrationSettings make_settings(double h, double rho_inf, double tol, int max_iter) {
+  if (!(h > 0.0) || !std::isfinite(h)) throw std::invalid_argument("h must be a positive finite step");
+  if (!(tol > 0.0) || !std::isfinite(tol)) throw std::invalid_argument("tol must be a positive finite number");
+  if (max_iter < 1) throw std::invalid_argument("max_iter must be >= 1");
+  IntegrationSettings s;
+  s.h = h;
+  s.scheme = GeneralizedAlpha(rho_inf);
+  s.newton = NewtonOptions{tol, max_iter};
+  return s;
+}
+
+py::dict report_dict(const IntegrationReport& r) {
+  return py::dict("ok"_a = r.ok, "failed_step"_a = r.failed_step, "newton_iterations"_a = r.newton_iterations,
+                  "max_step_iterations"_a = r.max_step_iterations, "residual"_a = r.residual,
+                  "message"_a = r.message);
+}
+
+py::dict trajectory_dict(const Trajectory& t) {
+  return py::dict("q"_a = RowMat(t.q.transpose()), "v"_a = RowMat(t.v.transpose()),
+                  "vdot"_a = RowMat(t.vdot.transpose()), "lam"_a = RowMat(t.lambda.transpose()));
+}
+
+// Stepper with its own workspace: one object per thread.
+struct Stepper {
+  std::shared_ptr<Model> model;
+  IntegrationSettings set;
+  GeneralizedAlphaWorkspace ws;
+  Stepper(std::shared_ptr<Model> m, double h, double rho, double tol, int max_iter)
+      : model(std::move(m)), set(make_settings(h, rho, tol, max_iter)), ws(*model) {}
+};
+
+}  // namespace
+
+void bind_integrator(py::module_& m) {
+  py::class_<GeneralizedAlpha>(m, "GeneralizedAlpha", "Chung-Hulbert parameters from rho_inf in [0, 1].")
+      .def(py::init<double>(), "rho_inf"_a)
+      .def_readonly("rho_inf", &GeneralizedAlpha::rho_inf)
+      .def_readonly("alpha_m", &GeneralizedAlpha::alpha_m)
+      .def_readonly("alpha_f", &GeneralizedAlpha::alpha_f)
+      .def_readonly("gamma", &GeneralizedAlpha::gamma)
+      .def_readonly("beta", &GeneralizedAlpha::beta);
+
+  py::class_<StepState>(m, "StepState", "Integrator state: q, v, vdot (true acceleration), a (pseudo), lam, t.")
+      .def_readwrite("q", &StepState::q)
+      .def_readwrite("v", &StepState::v)
+      .def_readwrite("vdot", &StepState::vdot)
+      .def_readwrite("a", &StepState::a)
+      .def_readwrite("lam", &StepState::lambda)
+      .def_readwrite("t", &StepState::t);
+  py::class_<StepReport>(m, "StepReport")
+      .def_readonly("converged", &StepReport::converged)
+      .def_readonly("iterations", &StepReport::iterations)
+      .def_readonly("residual", &StepReport::residual);
+
+  py::class_<Stepper>(m, "Stepper", "Generalized-alpha stepper holding one workspace (not shared between threads).")
+      .def(py::init<std::shared_ptr<Model>, double, double, double, int>(), "model"_a, "h"_a, "rho_inf"_a,
+           "tol"_a = 1e-10, "max_iter"_a = 25)
+      .def(
+          "start",
+          [](Stepper& st, const Eigen::Ref<const Vec>& q, const Eigen::Ref<const Vec>& v, double t,
+             const Eigen::Ref<const Vec>& u) {
+            bind::check_vector(q, st.model->nq(), "q");
+            bind::check_vector(v, st.model->nq(), "v");
+            bind::check_vector(u, st.model->n_inputs(), "u");
+            StepState s;
+            s.q = q;
+            s.v = v;
+            s.t = t;
+            s.lambda = Vec::Zero(st.model->n_constraints());
+            if (!start(*st.model, st.ws, u, s)) throw std::invalid_argument("[M B^T; B 0] is singular at q");
+            return s;
+          },
+          "q"_a, "v"_a, "t"_a, "u"_a, "Consistent start: vdot, lam from (q, v, u(t)); a = vdot.")
+      .def(
+          "step",
+          [](Stepper& st, StepState& s, const Eigen::Ref<const Vec>& u_next) {
+            bind::check_vector(u_next, st.model->n_inputs(), "u_next");
+            bind::check_vector(s.q, st.model->nq(), "state.q");
+            bind::check_vector(s.lambda, st.model->n_constraints(), "state.lam");
+            return step(*st.model, st.ws, st.set.scheme, st.set.h, u_next, st.set.newton, s, false);
+          },
+          "state"_a, "u_next"_a, "Advance state by h in place with u(t + h) = u_next.");
+
+  m.def(
+      "simulate",
+      [](std::shared_ptr<Model> mo, const Eigen::Ref<const Vec>& q0, const Eigen::Ref<const Vec>& v0, double t0,
+         double h, const Eigen::Ref<const RowMat>& U, double rho, double tol, int max_iter) {
+        bind::check_vector(q0, mo->nq(), "q0");
+        bind::check_vector(v0, mo->nq(), "v0");
+        bind::check_finite(t0, "t0");
+        if (U.rows() < 2 || U.cols() != mo->n_inputs())
+          throw std::invalid_argument("inputs must have shape (n_steps + 1, s) with n_steps >= 1");
+        if (!U.allFinite()) throw std::invalid_argument("inputs contain NaN or inf");
+        const IntegrationSettings set = make_settings(h, rho, tol, max_iter);
+        const Mat Ut = U.transpose();
+        Trajectory traj(*mo, static_cast<int>(U.rows()) - 1);
+        IntegrationReport rep;
+        {
+          py::gil_scoped_release release;
+          IntegratorWorkspace ws(*mo);
+          rep = simulate(*mo, ws, set, t0, q0, v0, Ut, traj);
+        }
+        return py::make_tuple(trajectory_dict(traj), report_dict(rep));
+      },
+      "model"_a, "q0"_a, "v0"_a, "t0"_a, "h"_a, "inputs"_a, "rho_inf"_a, "tol"_a, "max_iter"_a,
+      "Integrate with inputs (n_steps + 1, s) at the step times; returns (trajectory dict, report dict).");
+
+  m.def(
+      "shooting_interval",
+      [](std::shared_ptr<Model> mo, const Eigen::Ref<const Vec>& q0, const Eigen::Ref<const Vec>& v0,
+         const Eigen::Ref<const Vec>& u0, const Eigen::Ref<const Vec>& u1, double t0, double h, int steps, double rho,
+         double tol, int max_iter, bool sensitivities, bool store_steps) {
+        const Index r = mo->nq(), nu = mo->n_inputs();
+        bind::check_vector(q0, r, "q0");
+        bind::check_vector(v0, r, "v0");
+        bind::check_vector(u0, nu, "u0");
+        bind::check_vector(u1, nu, "u1");
+        bind::check_finite(t0, "t0");
+        if (steps < 1) throw std::invalid_argument("steps (M) must be >= 1");
+        const IntegrationSettings set = make_settings(h, rho, tol, max_iter);
+        Vec q_end = Vec::Zero(r), v_end = Vec::Zero(r);
+        Mat jac = Mat::Zero(2 * r, 2 * r + 2 * nu);
+        Trajectory traj = store_steps ? Trajectory(*mo, steps) : Trajectory();
+        IntegrationReport rep;
+        {
+          py::gil_scoped_release release;
+          IntegratorWorkspace ws(*mo);
+          rep = shooting_interval(*mo, ws, set, steps, t0, q0, v0, u0, u1, q_end, v_end,
+                                  sensitivities ? &jac : nullptr, store_steps ? &traj : nullptr);
+        }
+        py::dict out("q_end"_a = q_end, "v_end"_a = v_end, "report"_a = report_dict(rep));
+        if (sensitivities) out["jacobian"] = jac;
+        if (store_steps) out["steps"] = trajectory_dict(traj);
+        return out;
+      },
+      "model"_a, "q0"_a, "v0"_a, "u0"_a, "u1"_a, "t0"_a, "h"_a, "steps"_a, "rho_inf"_a, "tol"_a, "max_iter"_a,
+      "sensitivities"_a, "store_steps"_a,
+      "Shooting interval map; jacobian (2r, 2r + 2s) = d(q_end, v_end)/d(q0, v0, u0, u1).");
+
+  m.def(
+      "project_state",
+      [](std::shared_ptr<Model> mo, const Eigen::Ref<const Vec>& q, const Eigen::Ref<const Vec>& v, double tol,
+         int max_iter) {
+        bind::check_vector(q, mo->nq(), "q");
+        bind::check_vector(v, mo->nq(), "v");
+        Vec qq = q, vv = v;
+        ProjectionReport rep;
+        {
+          py::gil_scoped_release release;
+          GeneralizedAlphaWorkspace ws(*mo);
+          rep = project(*mo, ws, qq, vv, NewtonOptions{tol, max_iter});
+        }
+        return py::make_tuple(qq, vv, rep.converged, rep.message);
+      },
+      "model"_a, "q"_a, "v"_a, "tol"_a = 1e-12, "max_iter"_a = 50,
+      "Mass-orthogonal projection onto Phi = 0 and B v = 0: returns (q, v, converged, message).");
+}

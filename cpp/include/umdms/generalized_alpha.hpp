@@ -1,0 +1,77 @@
+// Generalized-α for the index-3 DAE (Arnold & Brüls 2007), constant step, scaled Newton
+// (design.md §2). State per step: q, v = q̇, v̇ = q̈ (true acceleration), a (pseudo-acceleration), λ.
+//
+//   (1 − α_m) a_{n+1} + α_m a_n = (1 − α_f) v̇_{n+1} + α_f v̇_n
+//   v_{n+1} = v_n + h (1 − γ) a_n + h γ a_{n+1}
+//   q_{n+1} = q_n + h v_n + h² (½ − β) a_n + h² β a_{n+1}
+//   M v̇ + g + Bᵀλ − A u = 0,  Φ(q) = 0   at t_{n+1}
+//
+// Newton iterates on q_{n+1}; the dynamic rows are multiplied by βh² and λ̃ = βh² λ is the unknown,
+// so the iteration matrix S = [ (1−α_m)/(1−α_f) M + γh C_t + βh² K_t, Bᵀ ; B, 0 ] is O(1).
+#pragma once
+
+#include <Eigen/LU>
+#include <string>
+
+#include "umdms/model.hpp"
+
+namespace umdms {
+
+// Chung–Hulbert parameters from the spectral radius at infinite frequency ρ∞ ∈ [0, 1].
+struct GeneralizedAlpha {
+  double rho_inf, alpha_m, alpha_f, gamma, beta;
+  explicit GeneralizedAlpha(double rho_inf);  // throws std::invalid_argument outside [0, 1]
+};
+
+struct NewtonOptions {
+  double tol = 1e-10;  // on |Φ|∞ and on |βh² r|∞ / max_i |S_ii| (both lengths)
+  int max_iter = 25;
+};
+
+struct StepState {
+  Vec q, v, vdot, a, lambda;  // r, r, r, r, m
+  double t = 0.0;
+};
+
+// Per-caller storage: sized once, reused by every start/step call.
+struct GeneralizedAlphaWorkspace {
+  explicit GeneralizedAlphaWorkspace(const Model& model);
+  ModelData data;
+  Mat S;                         // (r + m)², iteration matrix (or the start matrix [M Bᵀ; B 0])
+  Eigen::PartialPivLU<Mat> lu;   // factorization of S; valid at the converged state after step()
+  Vec rhs, sol;                  // r + m
+  Vec q_prev, v_prev, vdot_prev, a_prev;
+  Vec zero_r;
+};
+
+struct StepReport {
+  bool converged = false;
+  int iterations = 0;
+  double residual = 0.0;  // the larger of the scaled dynamic residual and |Φ|∞ at exit
+};
+
+// Consistent start at s.t from s.q, s.v and u(t0) = u: solves [M Bᵀ; B 0](v̇, λ) = (A u − g, −(∂(Bv)/∂q) v),
+// sets a = v̇. Returns false (and leaves s unchanged but for vdot/a/lambda) if [M Bᵀ; B 0] is singular.
+// On success ws.lu holds the factorization of the start matrix (reused by the sensitivity start).
+bool start(const Model& model, GeneralizedAlphaWorkspace& ws, const Eigen::Ref<const Vec>& u, StepState& s);
+
+// One step t → t + h with u(t + h) = u_next, in place. On success the matrices in ws.data and the
+// factorization ws.lu are those of the converged state (when `factorize_at_solution`), ready for the
+// sensitivity step. The previous state is kept in ws.*_prev.
+StepReport step(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
+                const Eigen::Ref<const Vec>& u_next, const NewtonOptions& opt, StepState& s,
+                bool factorize_at_solution);
+
+struct ProjectionReport {
+  bool converged = false;
+  int iterations = 0;
+  double residual = 0.0;
+  std::string message;
+};
+
+// Mass-orthogonal projection of (q, v) onto Φ = 0, B v = 0 (in place): q minimizes ½ΔqᵀMΔq with
+// Φ(q) = 0, then v minimizes ½ΔvᵀMΔv with B v = 0, M at the given q.
+ProjectionReport project(const Model& model, GeneralizedAlphaWorkspace& ws, Vec& q, Vec& v,
+                         const NewtonOptions& opt);
+
+}  // namespace umdms

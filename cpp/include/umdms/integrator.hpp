@@ -1,0 +1,58 @@
+// Time integration over a horizon: the shooting-interval map with its exact derivative, and a
+// plain simulation with inputs sampled at the step times. Both drive start()/step() of
+// generalized_alpha.hpp and never allocate after the workspace is built.
+#pragma once
+
+#include <string>
+
+#include "umdms/generalized_alpha.hpp"
+#include "umdms/sensitivity.hpp"
+
+namespace umdms {
+
+struct IntegrationSettings {
+  double h = 1e-3;                   // constant step
+  GeneralizedAlpha scheme{0.8};      // from ρ∞
+  NewtonOptions newton;
+};
+
+struct IntegrationReport {
+  bool ok = false;
+  int failed_step = -1;              // step index n (0: the consistent start) where it failed
+  int newton_iterations = 0;         // total over all steps
+  int max_step_iterations = 0;
+  double residual = 0.0;             // at failure: the residual that remained
+  std::string message;
+};
+
+// States at the step times t0 + j h, j = 0 … n: columns.
+struct Trajectory {
+  Trajectory() = default;
+  Trajectory(const Model& model, int steps);
+  Mat q, v, vdot, lambda;            // r × (n+1), r × (n+1), r × (n+1), m × (n+1)
+};
+
+// Per-caller workspace of an integration (one per thread, one per shooting interval).
+struct IntegratorWorkspace {
+  explicit IntegratorWorkspace(const Model& model);
+  GeneralizedAlphaWorkspace ga;
+  StepState state;
+  Sensitivity sens;
+  Vec u;                             // s
+};
+
+// Shooting interval map (eqs. 5–6, 19): `steps` steps of h from (t0, q0, v0) with u linear from u0 at
+// t0 to u1 at t0 + steps·h. Writes q_end, v_end (r). When jac is given (2r × (2r + 2s), preallocated),
+// writes d(q_end, v_end)/d(q0, v0, u0, u1). When traj is given (sized for `steps`), stores every step.
+IntegrationReport shooting_interval(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set,
+                                    int steps, double t0, const Eigen::Ref<const Vec>& q0,
+                                    const Eigen::Ref<const Vec>& v0, const Eigen::Ref<const Vec>& u0,
+                                    const Eigen::Ref<const Vec>& u1, Eigen::Ref<Vec> q_end, Eigen::Ref<Vec> v_end,
+                                    Mat* jac, Trajectory* traj);
+
+// Simulation from (t0, q0, v0) with the inputs at every step time: U is s × (n+1); traj sized for n.
+IntegrationReport simulate(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set, double t0,
+                           const Eigen::Ref<const Vec>& q0, const Eigen::Ref<const Vec>& v0,
+                           const Eigen::Ref<const Mat>& U, Trajectory& traj);
+
+}  // namespace umdms

@@ -1,0 +1,155 @@
+#include "umdms/generalized_alpha.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace umdms {
+
+GeneralizedAlpha::GeneralizedAlpha(double rho) : rho_inf(rho) {
+  if (!(rho >= 0.0 && rho <= 1.0)) throw std::invalid_argument("rho_inf must lie in [0, 1]");
+  alpha_m = (2.0 * rho - 1.0) / (rho + 1.0);
+  alpha_f = rho / (rho + 1.0);
+  gamma = 0.5 + alpha_f - alpha_m;
+  beta = 0.25 * (gamma + 0.5) * (gamma + 0.5);
+}
+
+GeneralizedAlphaWorkspace::GeneralizedAlphaWorkspace(const Model& model)
+    : data(model),
+      S(Mat::Zero(model.nq() + model.n_constraints(), model.nq() + model.n_constraints())),
+      lu(model.nq() + model.n_constraints()),
+      rhs(Vec::Zero(model.nq() + model.n_constraints())),
+      sol(Vec::Zero(model.nq() + model.n_constraints())),
+      q_prev(Vec::Zero(model.nq())),
+      v_prev(Vec::Zero(model.nq())),
+      vdot_prev(Vec::Zero(model.nq())),
+      a_prev(Vec::Zero(model.nq())),
+      zero_r(Vec::Zero(model.nq())) {}
+
+namespace {
+
+inline double inf_norm(const Vec& x) { return x.size() ? x.lpNorm<Eigen::Infinity>() : 0.0; }
+
+// [M Bᵀ; B 0] into ws.S from ws.data and factorize; false when (numerically) singular.
+bool factorize_kkt(GeneralizedAlphaWorkspace& ws, Index r, Index m) {
+  ws.S.topLeftCorner(r, r) = ws.data.M;
+  ws.S.topRightCorner(r, m) = ws.data.B.transpose();
+  ws.S.bottomLeftCorner(m, r) = ws.data.B;
+  ws.S.bottomRightCorner(m, m).setZero();
+  ws.lu.compute(ws.S);
+  return ws.lu.rcond() > 1e-14;
+}
+
+}  // namespace
+
+bool start(const Model& model, GeneralizedAlphaWorkspace& ws, const Eigen::Ref<const Vec>& u, StepState& s) {
+  const Index r = model.nq(), m = model.n_constraints();
+  ModelData& d = ws.data;
+  evaluate(model, d, s.q, s.v, ws.zero_r, s.lambda, s.t, kMass | kForces | kConstraints | kConstraintRate);
+  if (!factorize_kkt(ws, r, m)) return false;
+  ws.rhs.head(r).noalias() = model.input_matrix() * u;
+  ws.rhs.head(r) -= d.g;
+  ws.rhs.tail(m).noalias() = -d.dBv_dq * s.v;
+  ws.sol = ws.lu.solve(ws.rhs);
+  if (!ws.sol.allFinite()) return false;
+  s.vdot = ws.sol.head(r);
+  s.lambda = ws.sol.tail(m);
+  s.a = s.vdot;
+  return true;
+}
+
+StepReport step(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
+                const Eigen::Ref<const Vec>& u_next, const NewtonOptions& opt, StepState& s,
+                bool factorize_at_solution) {
+  const Index r = model.nq(), m = model.n_constraints();
+  ModelData& d = ws.data;
+  ws.q_prev = s.q;
+  ws.v_prev = s.v;
+  ws.vdot_prev = s.vdot;
+  ws.a_prev = s.a;
+  s.t += h;
+
+  const double bh2 = p.beta * h * h;
+  const double c_m = (1.0 - p.alpha_m) / (1.0 - p.alpha_f);  // βh² β′
+  const double c_c = p.gamma * h;                             // βh² γ′
+  // Predictor: unchanged true acceleration.
+  s.a = (ws.vdot_prev - p.alpha_m * ws.a_prev) / (1.0 - p.alpha_m);
+  s.q = ws.q_prev + h * ws.v_prev + (h * h * (0.5 - p.beta)) * ws.a_prev + bh2 * s.a;
+
+  StepReport rep;
+  for (rep.iterations = 0;; ++rep.iterations) {
+    // v, v̇, a from q exactly (no accumulated increments).
+    s.a = (s.q - ws.q_prev - h * ws.v_prev - (h * h * (0.5 - p.beta)) * ws.a_prev) / bh2;
+    s.v = ws.v_prev + (h * (1.0 - p.gamma)) * ws.a_prev + (h * p.gamma) * s.a;
+    s.vdot = ((1.0 - p.alpha_m) * s.a + p.alpha_m * ws.a_prev - p.alpha_f * ws.vdot_prev) / (1.0 - p.alpha_f);
+    evaluate(model, d, s.q, s.v, s.vdot, s.lambda, s.t, kMass | kForces | kConstraints | kTangent);
+    ws.rhs.head(r).noalias() = d.M * s.vdot;
+    ws.rhs.head(r) += d.g;
+    ws.rhs.head(r).noalias() += d.B.transpose() * s.lambda;
+    ws.rhs.head(r).noalias() -= model.input_matrix() * u_next;
+    ws.rhs.head(r) *= bh2;
+    ws.rhs.tail(m) = d.Phi;
+    // Residual in length units: divided by the largest diagonal entry of the dynamic block of S.
+    const double sscale = std::max(
+        (c_m * d.M.diagonal() + c_c * d.Ct.diagonal() + bh2 * d.Kt.diagonal()).cwiseAbs().maxCoeff(), 1e-300);
+    rep.residual = std::max(inf_norm(ws.rhs.head(r)) / sscale, inf_norm(ws.rhs.tail(m)));
+    if (!std::isfinite(rep.residual)) return rep;
+    const bool converged = rep.residual <= opt.tol;
+    if (converged && !factorize_at_solution) break;
+    if (!converged && rep.iterations >= opt.max_iter) return rep;
+
+    ws.S.topLeftCorner(r, r) = c_m * d.M + c_c * d.Ct + bh2 * d.Kt;
+    ws.S.topRightCorner(r, m) = d.B.transpose();
+    ws.S.bottomLeftCorner(m, r) = d.B;
+    ws.S.bottomRightCorner(m, m).setZero();
+    ws.lu.compute(ws.S);
+    if (converged) break;
+    ws.sol = ws.lu.solve(ws.rhs);
+    s.q -= ws.sol.head(r);
+    s.lambda -= ws.sol.tail(m) / bh2;  // the unknown is λ̃ = βh² λ
+  }
+  rep.converged = true;
+  return rep;
+}
+
+ProjectionReport project(const Model& model, GeneralizedAlphaWorkspace& ws, Vec& q, Vec& v,
+                         const NewtonOptions& opt) {
+  const Index r = model.nq(), m = model.n_constraints();
+  ModelData& d = ws.data;
+  ProjectionReport rep;
+  ws.q_prev = q;
+  evaluate(model, d, q, ws.zero_r, ws.zero_r, Vec::Zero(m), 0.0, kMass | kConstraints);
+  const Mat M0 = d.M;
+  for (rep.iterations = 0; rep.iterations <= opt.max_iter; ++rep.iterations) {
+    rep.residual = inf_norm(d.Phi);
+    if (!std::isfinite(rep.residual)) break;
+    if (rep.residual <= opt.tol) break;
+    if (rep.iterations == opt.max_iter) break;
+    d.M = M0;
+    if (!factorize_kkt(ws, r, m)) {
+      rep.message = "projection: [M B^T; B 0] is singular";
+      return rep;
+    }
+    ws.rhs.head(r).noalias() = -M0 * (q - ws.q_prev);
+    ws.rhs.tail(m) = -d.Phi;
+    ws.sol = ws.lu.solve(ws.rhs);
+    q += ws.sol.head(r);
+    evaluate(model, d, q, ws.zero_r, ws.zero_r, Vec::Zero(m), 0.0, kMass | kConstraints);
+  }
+  if (!(rep.residual <= opt.tol)) {
+    rep.message = "projection onto Phi = 0 did not converge: |Phi| = " + std::to_string(rep.residual);
+    return rep;
+  }
+  if (!factorize_kkt(ws, r, m)) {
+    rep.message = "projection: [M B^T; B 0] is singular";
+    return rep;
+  }
+  ws.rhs.head(r).noalias() = d.M * v;
+  ws.rhs.tail(m).setZero();
+  ws.sol = ws.lu.solve(ws.rhs);
+  v = ws.sol.head(r);
+  rep.converged = true;
+  return rep;
+}
+
+}  // namespace umdms

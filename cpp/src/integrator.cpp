@@ -1,0 +1,105 @@
+#include "umdms/integrator.hpp"
+
+#include <algorithm>
+
+namespace umdms {
+
+Trajectory::Trajectory(const Model& model, int steps)
+    : q(Mat::Zero(model.nq(), steps + 1)),
+      v(Mat::Zero(model.nq(), steps + 1)),
+      vdot(Mat::Zero(model.nq(), steps + 1)),
+      lambda(Mat::Zero(model.n_constraints(), steps + 1)) {}
+
+IntegratorWorkspace::IntegratorWorkspace(const Model& model)
+    : ga(model), sens(model), u(Vec::Zero(model.n_inputs())) {
+  state.q = state.v = state.vdot = state.a = Vec::Zero(model.nq());
+  state.lambda = Vec::Zero(model.n_constraints());
+}
+
+namespace {
+
+void store(const StepState& s, Trajectory* traj, int j) {
+  if (!traj) return;
+  traj->q.col(j) = s.q;
+  traj->v.col(j) = s.v;
+  traj->vdot.col(j) = s.vdot;
+  traj->lambda.col(j) = s.lambda;
+}
+
+bool begin(const Model& model, IntegratorWorkspace& ws, double t0, const Eigen::Ref<const Vec>& q0,
+           const Eigen::Ref<const Vec>& v0, IntegrationReport& rep) {
+  ws.state.t = t0;
+  ws.state.q = q0;
+  ws.state.v = v0;
+  ws.state.lambda.setZero();
+  if (!start(model, ws.ga, ws.u, ws.state)) {
+    rep.failed_step = 0;
+    rep.message = "consistent start failed: [M B^T; B 0] is singular at q0";
+    return false;
+  }
+  return true;
+}
+
+bool advance(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set, int n, bool factorize,
+             IntegrationReport& rep) {
+  const StepReport sr = step(model, ws.ga, set.scheme, set.h, ws.u, set.newton, ws.state, factorize);
+  rep.newton_iterations += sr.iterations;
+  rep.max_step_iterations = std::max(rep.max_step_iterations, sr.iterations);
+  if (!sr.converged) {
+    rep.failed_step = n;
+    rep.residual = sr.residual;
+    rep.message = "Newton did not converge in step " + std::to_string(n) + " (t = " + std::to_string(ws.state.t) +
+                  "): residual " + std::to_string(sr.residual) + " after " + std::to_string(sr.iterations) +
+                  " iterations";
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+IntegrationReport shooting_interval(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set,
+                                    int steps, double t0, const Eigen::Ref<const Vec>& q0,
+                                    const Eigen::Ref<const Vec>& v0, const Eigen::Ref<const Vec>& u0,
+                                    const Eigen::Ref<const Vec>& u1, Eigen::Ref<Vec> q_end, Eigen::Ref<Vec> v_end,
+                                    Mat* jac, Trajectory* traj) {
+  const Index r = model.nq();
+  IntegrationReport rep;
+  ws.u = u0;
+  if (!begin(model, ws, t0, q0, v0, rep)) return rep;
+  if (jac) start_sensitivity(model, ws.ga, ws.state, ws.sens);
+  store(ws.state, traj, 0);
+  for (int n = 1; n <= steps; ++n) {
+    const double w1 = static_cast<double>(n) / steps, w0 = 1.0 - w1;  // eq. (19) at t_n
+    ws.u = w0 * u0 + w1 * u1;
+    if (!advance(model, ws, set, n, jac != nullptr, rep)) return rep;
+    if (jac) step_sensitivity(model, ws.ga, set.scheme, set.h, w0, w1, ws.sens);
+    store(ws.state, traj, n);
+  }
+  q_end = ws.state.q;
+  v_end = ws.state.v;
+  if (jac) {
+    jac->topRows(r) = ws.sens.dq;
+    jac->bottomRows(r) = ws.sens.dv;
+  }
+  rep.ok = true;
+  return rep;
+}
+
+IntegrationReport simulate(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set, double t0,
+                           const Eigen::Ref<const Vec>& q0, const Eigen::Ref<const Vec>& v0,
+                           const Eigen::Ref<const Mat>& U, Trajectory& traj) {
+  IntegrationReport rep;
+  ws.u = U.col(0);
+  if (!begin(model, ws, t0, q0, v0, rep)) return rep;
+  store(ws.state, &traj, 0);
+  for (int n = 1; n < U.cols(); ++n) {
+    ws.u = U.col(n);
+    if (!advance(model, ws, set, n, false, rep)) return rep;
+    store(ws.state, &traj, n);
+  }
+  rep.ok = true;
+  return rep;
+}
+
+}  // namespace umdms

@@ -1,0 +1,178 @@
+"""Generalized-α time integration of the index-3 DAE (design.md §2–3).
+
+Two entry points: :func:`simulate` over a horizon with given inputs, and :func:`interval_map`, the
+shooting-interval map of direct multiple shooting with its exact derivative. The integration runs in
+C++ with the GIL released; nothing here loops over time steps.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, Optional, Union
+
+import numpy as np
+
+from . import _core
+from ._checks import as_array, as_vector, finite_number, positive_int
+from .model import Model
+
+__all__ = ["IntegrationError", "SimulationResult", "IntervalMap", "simulate", "interval_map", "project_state",
+           "generalized_alpha_parameters"]
+
+Inputs = Union[None, Callable[[float], Any], np.ndarray, tuple]
+
+
+class IntegrationError(RuntimeError):
+    """Newton did not converge (or the start was singular); ``step``, ``t`` and ``residual`` say where."""
+
+    def __init__(self, message: str, step: int, t: float, residual: float) -> None:
+        super().__init__(message)
+        self.step, self.t, self.residual = step, t, residual
+
+
+def generalized_alpha_parameters(rho_inf: float) -> dict[str, float]:
+    """Chung–Hulbert α_m, α_f, γ, β for the spectral radius ρ∞ ∈ [0, 1]."""
+    p = _core.GeneralizedAlpha(_rho(rho_inf))
+    return {"rho_inf": p.rho_inf, "alpha_m": p.alpha_m, "alpha_f": p.alpha_f, "gamma": p.gamma, "beta": p.beta}
+
+
+def _rho(rho_inf: Any) -> float:
+    rho = finite_number(rho_inf, "rho_inf")
+    if not 0.0 <= rho <= 1.0:
+        raise ValueError(f"rho_inf must lie in [0, 1], got {rho}")
+    return rho
+
+
+def _positive(x: Any, name: str) -> float:
+    x = finite_number(x, name)
+    if x <= 0.0:
+        raise ValueError(f"{name} must be > 0, got {x}")
+    return x
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """States at the step times: t (n+1,), q, v, a (n+1, r) with a the true acceleration q̈,
+    lam (n+1, m), u (n+1, s) the inputs used; newton_iterations in total."""
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    lam: np.ndarray
+    u: np.ndarray
+    newton_iterations: int
+    max_step_iterations: int
+
+
+def _sample_inputs(model: Model, inputs: Inputs, t: np.ndarray) -> np.ndarray:
+    s, n1 = model.n_inputs, t.size
+    if inputs is None:
+        if s:
+            raise ValueError(f"inputs: the model has {s} inputs; give values, a callable or (t_nodes, u_nodes)")
+        return np.zeros((n1, 0))
+    if callable(inputs):
+        return np.stack([as_vector(inputs(float(tk)), s, f"inputs({tk:g})") for tk in t])
+    if isinstance(inputs, tuple):
+        if len(inputs) != 2:
+            raise ValueError("inputs: a tuple must be (t_nodes, u_nodes)")
+        tn = np.asarray(inputs[0], dtype=float)
+        if tn.ndim != 1 or tn.size < 2 or np.any(np.diff(tn) <= 0) or not np.all(np.isfinite(tn)):
+            raise ValueError("inputs: t_nodes must be a strictly increasing finite 1-D array of >= 2 times")
+        un = as_array(inputs[1], (tn.size, s), "inputs u_nodes")
+        if t[0] < tn[0] - 1e-12 or t[-1] > tn[-1] + 1e-12:
+            raise ValueError(f"inputs: t_nodes [{tn[0]}, {tn[-1]}] do not cover [{t[0]}, {t[-1]}]")
+        return np.stack([np.interp(t, tn, un[:, j]) for j in range(s)], axis=1) if s else np.zeros((n1, 0))
+    return as_array(inputs, (n1, s), "inputs")
+
+
+def _steps(t0: float, tf: float, h: float) -> int:
+    n = int(round((tf - t0) / h))
+    if n < 1 or abs(n * h - (tf - t0)) > 1e-9 * max(1.0, abs(tf - t0)):
+        raise ValueError(f"tf - t0 = {tf - t0} must be a positive integer multiple of h = {h}")
+    return n
+
+
+def _check_consistent(model: Model, q0: np.ndarray, v0: np.ndarray, tol: float) -> None:
+    ev = model.evaluate(q0, what=("Phi", "B"))
+    phi = float(np.max(np.abs(ev.Phi))) if ev.Phi.size else 0.0
+    bv = float(np.max(np.abs(ev.B @ v0))) if ev.Phi.size else 0.0
+    if phi > tol:
+        raise ValueError(f"q0 violates the constraints: |Phi(q0)| = {phi:.3e} > {tol:g}; "
+                         "pass project=True for the mass-orthogonal projection")
+    if bv > tol * (1.0 + float(np.max(np.abs(v0)))):
+        raise ValueError(f"v0 violates the velocity constraints: |B v0| = {bv:.3e}; "
+                         "pass project=True for the mass-orthogonal projection")
+
+
+def project_state(model: Model, q: Any, v: Any, *, tol: float = 1e-12, max_iter: int = 50
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Mass-orthogonal projection of (q, v) onto Φ(q) = 0 and B(q) v = 0 (paper section 4)."""
+    qq, vv, ok, msg = _core.project_state(model.core, as_vector(q, model.nq, "q"), as_vector(v, model.nq, "v"),
+                                          _positive(tol, "tol"), positive_int(max_iter, "max_iter"))
+    if not ok:
+        raise ValueError(f"q: {msg}")
+    return qq, vv
+
+
+def simulate(model: Model, q0: Any, v0: Any, t0: float, tf: float, h: float, inputs: Inputs = None, *,
+             rho_inf: float = 0.8, tol: float = 1e-10, max_iter: int = 25, project: bool = False,
+             consistency_tol: float = 1e-8) -> SimulationResult:
+    """Integrate M q̈ + g + Bᵀλ − A u = 0, Φ = 0 from (t0, q0, v0) to tf with the constant step h.
+
+    inputs: ``None`` (no inputs), a callable ``u(t) -> (s,)`` sampled at the step times, an array
+    (n+1, s) of values at the step times, or ``(t_nodes, u_nodes)`` interpolated piecewise linearly.
+    (q0, v0) must satisfy Φ = 0 and B v = 0 within ``consistency_tol`` unless ``project=True``.
+    ``tol`` and ``max_iter`` set the Newton iteration of each step; non-convergence raises
+    :class:`IntegrationError` naming the step.
+    """
+    t0, tf, h = finite_number(t0, "t0"), finite_number(tf, "tf"), _positive(h, "h")
+    q0, v0 = as_vector(q0, model.nq, "q0"), as_vector(v0, model.nq, "v0")
+    rho, tol, max_iter = _rho(rho_inf), _positive(tol, "tol"), positive_int(max_iter, "max_iter")
+    n = _steps(t0, tf, h)
+    if project:
+        q0, v0 = project_state(model, q0, v0)
+    else:
+        _check_consistent(model, q0, v0, _positive(consistency_tol, "consistency_tol"))
+    t = t0 + h * np.arange(n + 1)
+    U = _sample_inputs(model, inputs, t)
+    traj, rep = _core.simulate(model.core, q0, v0, t0, h, U, rho, tol, max_iter)
+    if not rep["ok"]:
+        k = rep["failed_step"]
+        raise IntegrationError(rep["message"], k, float(t[k]), rep["residual"])
+    return SimulationResult(t, traj["q"], traj["v"], traj["vdot"], traj["lam"], U, rep["newton_iterations"],
+                            rep["max_step_iterations"])
+
+
+@dataclass(frozen=True)
+class IntervalMap:
+    """End state of one shooting interval and, on request, its derivative.
+
+    jacobian (2r, 2r + 2s): rows (q_end, v_end), columns (q0, v0, u0, u1). steps: the states at every
+    inner step (a dict of q, v, vdot (M+1, r) and lam (M+1, m)) when asked for.
+    """
+
+    q_end: np.ndarray
+    v_end: np.ndarray
+    jacobian: Optional[np.ndarray]
+    steps: Optional[dict[str, np.ndarray]]
+    newton_iterations: int
+
+
+def interval_map(model: Model, q0: Any, v0: Any, u0: Any, u1: Any, t0: float, h: float, M: int, *,
+                 rho_inf: float = 0.8, tol: float = 1e-10, max_iter: int = 25, sensitivities: bool = True,
+                 store_steps: bool = False) -> IntervalMap:
+    """The shooting-interval map (paper eqs. 5–6): M steps of h from (q0, v0) with u linear from u0 to u1.
+
+    The derivative is that of the discrete scheme (direct differentiation), exact to the Newton
+    tolerance. (q0, v0) need not be consistent: the NLP moves them freely.
+    """
+    r, s = model.nq, model.n_inputs
+    out = _core.shooting_interval(model.core, as_vector(q0, r, "q0"), as_vector(v0, r, "v0"),
+                                  as_vector(u0, s, "u0"), as_vector(u1, s, "u1"), finite_number(t0, "t0"),
+                                  _positive(h, "h"), positive_int(M, "M"), _rho(rho_inf), _positive(tol, "tol"),
+                                  positive_int(max_iter, "max_iter"), bool(sensitivities), bool(store_steps))
+    rep = out["report"]
+    if not rep["ok"]:
+        k = rep["failed_step"]
+        raise IntegrationError(rep["message"], k, float(t0 + k * h), rep["residual"])
+    return IntervalMap(out["q_end"], out["v_end"], out.get("jacobian"), out.get("steps"), rep["newton_iterations"])

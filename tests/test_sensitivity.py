@@ -1,0 +1,94 @@
+"""The exact derivative of the shooting-interval map against central differences of the same map."""
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+import umdms
+from helpers import central_jacobian
+from umdms.examples import cart_three_arms, cart_three_arms_absolute
+
+MODEL = cart_three_arms()
+H = 0.005
+
+
+def random_consistent_state(seed: int):
+    rng = np.random.default_rng(seed)
+    rel = np.array([0.2 * rng.standard_normal(), 2.0 + 0.3 * rng.standard_normal(),
+                    -2.4 + 0.3 * rng.standard_normal(), 0.2 * rng.standard_normal()])
+    q0 = cart_three_arms_absolute(*rel)
+    v0 = central_jacobian(lambda p: cart_three_arms_absolute(*p), rel) @ rng.standard_normal(4)
+    return q0, v0, 5.0 * rng.standard_normal(3), 5.0 * rng.standard_normal(3)
+
+
+def end_state(p, M, rho):
+    out = umdms.interval_map(MODEL, p[:16], p[16:32], p[32:35], p[35:], 0.0, H, M, rho_inf=rho, tol=1e-14,
+                             sensitivities=False)
+    return np.concatenate([out.q_end, out.v_end])
+
+
+def fd_jacobian(p0, M, rho):
+    # Steps balance truncation and round-off: states are O(1); the end state moves by O(h²) per unit input.
+    eps = np.r_[np.full(32, 1e-5), np.full(6, 1e-2)]
+    cols = []
+    for j in range(p0.size):
+        d = np.zeros_like(p0)
+        d[j] = eps[j]
+        cols.append((end_state(p0 + d, M, rho) - end_state(p0 - d, M, rho)) / (2 * eps[j]))
+    return np.array(cols).T
+
+
+@pytest.mark.parametrize("M, rho", [(1, 0.0), (3, 0.5), (5, 0.8), (3, 1.0), (10, 0.8)])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_interval_jacobian_matches_central_differences_in_every_column(M, rho, seed):
+    q0, v0, u0, u1 = random_consistent_state(seed)
+    out = umdms.interval_map(MODEL, q0, v0, u0, u1, 0.0, H, M, rho_inf=rho, tol=1e-14)
+    assert out.jacobian.shape == (32, 38)
+    J_fd = fd_jacobian(np.concatenate([q0, v0, u0, u1]), M, rho)
+    col_err = np.linalg.norm(out.jacobian - J_fd, axis=0) / np.linalg.norm(J_fd, axis=0)
+    assert np.max(col_err) < 1e-6, f"worst column {np.argmax(col_err)}: {np.max(col_err):.2e}"
+
+
+def test_interval_jacobian_at_an_inconsistent_state():
+    """The NLP moves node states off the manifold; the derivative must stay exact there too."""
+    q0, v0, u0, u1 = random_consistent_state(7)
+    q0 = q0 + 1e-4 * np.random.default_rng(7).standard_normal(16)
+    out = umdms.interval_map(MODEL, q0, v0, u0, u1, 0.0, H, 4, rho_inf=0.8, tol=1e-14)
+    J_fd = fd_jacobian(np.concatenate([q0, v0, u0, u1]), 4, 0.8)
+    col_err = np.linalg.norm(out.jacobian - J_fd, axis=0) / np.linalg.norm(J_fd, axis=0)
+    assert np.max(col_err) < 1e-6
+
+
+def test_interval_map_equals_simulate_with_linear_inputs():
+    q0, v0, u0, u1 = random_consistent_state(3)
+    M = 6
+    out = umdms.interval_map(MODEL, q0, v0, u0, u1, 0.2, H, M, store_steps=True)
+    w = np.linspace(0.0, 1.0, M + 1)[:, None]
+    sim = umdms.simulate(MODEL, q0, v0, 0.2, 0.2 + M * H, H, (1 - w) * u0 + w * u1, consistency_tol=1e-6)
+    assert np.max(np.abs(out.steps["q"] - sim.q)) < 1e-12
+    assert np.max(np.abs(out.q_end - sim.q[-1])) < 1e-12 and np.max(np.abs(out.v_end - sim.v[-1])) < 1e-12
+
+
+def test_two_threads_give_the_serial_results():
+    states = [random_consistent_state(s) for s in range(8)]
+
+    def run(state):
+        return umdms.interval_map(MODEL, *state, 0.0, H, 5).jacobian
+
+    serial = [run(s) for s in states]
+    results = [None] * len(states)
+
+    def worker(idx):
+        for i in idx:
+            results[i] = run(states[i])
+
+    threads = [threading.Thread(target=worker, args=(range(k, len(states), 2),)) for k in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for a, b in zip(serial, results):
+        assert np.array_equal(a, b)
+    assert np.array_equal(run(states[0]), serial[0])  # and a repeated call equals the first
