@@ -92,3 +92,27 @@ def test_two_threads_give_the_serial_results():
     for a, b in zip(serial, results):
         assert np.array_equal(a, b)
     assert np.array_equal(run(states[0]), serial[0])  # and a repeated call equals the first
+
+
+def test_interval_jacobian_without_constraints():
+    """m = 0: the null space of B is everything; a free body with a spring to ground and two inputs."""
+    b = umdms.ModelBuilder("free_body")
+    b.add_node("G", x=umdms.fixed(0.0), y=umdms.fixed(0.0), theta=umdms.fixed(0.0))
+    b.add_node("A", x=0.5, y=0.2, theta=0.3)
+    b.add_rigid_body("A", mass=1.5, com=(0.2, 0.1), inertia=0.2)
+    b.add_translational_spring("G", "A", stiffness=40.0, damping=0.5, rest_length=0.3, offset_b=(0.1, 0.0))
+    b.add_rotational_spring("G", "A", stiffness=10.0, damping=0.1)
+    b.set_gravity((0.0, -9.81))
+    b.add_force_input("A", "x", name="F")
+    b.add_torque_input("A", name="T")
+    model = b.build()
+    x0 = np.array([0.5, 0.2, 0.3, 0.1, -0.4, 1.0, 2.0, -1.0, 0.5, 3.0])
+
+    def end(p):
+        o = umdms.interval_map(model, p[:3], p[3:6], p[6:8], p[8:], 0.0, 0.01, 4, tol=1e-14, sensitivities=False)
+        return np.concatenate([o.q_end, o.v_end])
+
+    J = umdms.interval_map(model, x0[:3], x0[3:6], x0[6:8], x0[8:], 0.0, 0.01, 4, tol=1e-14).jacobian
+    J_fd = central_jacobian(end, x0, eps=1e-5)
+    col_err = np.linalg.norm(J - J_fd, axis=0) / np.linalg.norm(J_fd, axis=0)
+    assert np.max(col_err) < 1e-6

@@ -60,7 +60,7 @@ bool start(const Model& model, GeneralizedAlphaWorkspace& ws, const Eigen::Ref<c
 
 StepReport step(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
                 const Eigen::Ref<const Vec>& u_next, const NewtonOptions& opt, StepState& s,
-                bool factorize_at_solution) {
+                bool tangent_at_solution) {
   const Index r = model.nq(), m = model.n_constraints();
   ModelData& d = ws.data;
   ws.q_prev = s.q;
@@ -95,15 +95,15 @@ StepReport step(const Model& model, GeneralizedAlphaWorkspace& ws, const General
     rep.residual = std::max(inf_norm(ws.rhs.head(r)) / sscale, inf_norm(ws.rhs.tail(m)));
     if (!std::isfinite(rep.residual)) return rep;
     const bool converged = rep.residual <= opt.tol;
-    if (converged && !factorize_at_solution) break;
+    if (converged && !tangent_at_solution) break;
     if (!converged && rep.iterations >= opt.max_iter) return rep;
 
     ws.S.topLeftCorner(r, r) = c_m * d.M + c_c * d.Ct + bh2 * d.Kt;
+    if (converged) break;  // the dynamic block at the solution stays for the sensitivity step
     ws.S.topRightCorner(r, m) = d.B.transpose();
     ws.S.bottomLeftCorner(m, r) = d.B;
     ws.S.bottomRightCorner(m, m).setZero();
     ws.lu.compute(ws.S);
-    if (converged) break;
     ws.sol = ws.lu.solve(ws.rhs);
     s.q -= ws.sol.head(r);
     s.lambda -= ws.sol.tail(m) / bh2;  // the unknown is λ̃ = βh² λ

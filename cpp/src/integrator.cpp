@@ -40,9 +40,9 @@ bool begin(const Model& model, IntegratorWorkspace& ws, double t0, const Eigen::
   return true;
 }
 
-bool advance(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set, int n, bool factorize,
+bool advance(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set, int n, bool tangent,
              IntegrationReport& rep) {
-  const StepReport sr = step(model, ws.ga, set.scheme, set.h, ws.u, set.newton, ws.state, factorize);
+  const StepReport sr = step(model, ws.ga, set.scheme, set.h, ws.u, set.newton, ws.state, tangent);
   rep.newton_iterations += sr.iterations;
   rep.max_step_iterations = std::max(rep.max_step_iterations, sr.iterations);
   if (!sr.converged) {

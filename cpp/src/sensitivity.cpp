@@ -2,12 +2,19 @@
 
 namespace umdms {
 
-Sensitivity::Sensitivity(const Model& model) {
-  const Index r = model.nq(), m = model.n_constraints(), np = 2 * r + 2 * model.n_inputs();
+Sensitivity::Sensitivity(const Model& model)
+    : qr(model.nq(), model.n_constraints()), lu_z(model.nq() - model.n_constraints()) {
+  const Index r = model.nq(), m = model.n_constraints(), nu = model.n_inputs(), np = 2 * r + 2 * nu;
+  const Index nz = r - m;
   dq = dv = dvdot = da = hist = dvdot0 = dv0 = Mat::Zero(r, np);
-  dlambda = Mat::Zero(m, np);
   rhs = sol = Mat::Zero(r + m, np);
   dBvdot_dq = Mat::Zero(m, r);
+  qr_work = Vec::Zero(r);
+  N = Mat::Zero(r, nz);
+  NtK = NtM = NtC = Mat::Zero(nz, r);
+  NtA = Mat::Zero(nz, nu);
+  Kz = Mat::Zero(nz, nz);
+  rhs_z = y = Mat::Zero(nz, np);
 }
 
 void start_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const StepState& s, Sensitivity& ds) {
@@ -29,33 +36,43 @@ void start_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const 
   ds.rhs.block(0, 2 * r, r, nu) = model.input_matrix();
   ds.rhs.block(r, 0, m, r) = -(ds.dBvdot_dq + d.dHv_dq);
   ds.rhs.block(r, r, m, r) = -2.0 * d.dBv_dq;
-  ds.sol = ws.lu.solve(ds.rhs);
+  ds.sol = ws.lu.solve(ds.rhs);  // the start matrix [M Bᵀ; B 0], factorized by start()
   ds.dvdot = ds.sol.topRows(r);
-  ds.dlambda = ds.sol.bottomRows(m);
   ds.da = ds.dvdot;
 }
 
 void step_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
                       double w0, double w1, Sensitivity& ds) {
   const Index r = model.nq(), m = model.n_constraints(), nu = model.n_inputs();
-  const ModelData& d = ws.data;  // M, C_t at the converged state of this step
+  const ModelData& d = ws.data;  // M, C_t, B at the converged state of this step
   const double bh2 = p.beta * h * h;
+
+  // Orthonormal null-space basis of B: the last r − m columns of Q in Bᵀ = Q R.
+  ds.qr.compute(d.B.transpose());
+  ds.N.setZero();
+  ds.N.bottomRows(r - m).setIdentity();
+  ds.qr.householderQ().applyThisOnTheLeft(ds.N, ds.qr_work);
+
+  ds.NtK.noalias() = ds.N.transpose() * ws.S.topLeftCorner(r, r);  // K̂ from step()
+  ds.Kz.noalias() = ds.NtK * ds.N;
+  ds.lu_z.compute(ds.Kz);
+  ds.NtM.noalias() = ds.N.transpose() * d.M;
+  ds.NtC.noalias() = ds.N.transpose() * d.Ct;
+  ds.NtA.noalias() = ds.N.transpose() * model.input_matrix();
+
   // Parts of dv̇_{n+1}, dv_{n+1} that do not depend on dq_{n+1}.
   ds.hist = ds.dq + h * ds.dv + (h * h * (0.5 - p.beta)) * ds.da;
   ds.dvdot0 = (-(1.0 - p.alpha_m) / bh2 * ds.hist + p.alpha_m * ds.da - p.alpha_f * ds.dvdot) / (1.0 - p.alpha_f);
   ds.dv0 = ds.dv + (h * (1.0 - p.gamma)) * ds.da - (p.gamma / (h * p.beta)) * ds.hist;
 
-  auto top = ds.rhs.topRows(r);
-  top.noalias() = d.M * ds.dvdot0;
-  top.noalias() += d.Ct * ds.dv0;
-  top *= -bh2;
-  top.middleCols(2 * r, nu) += (bh2 * w0) * model.input_matrix();
-  top.middleCols(2 * r + nu, nu) += (bh2 * w1) * model.input_matrix();
-  ds.rhs.bottomRows(m).setZero();
-  ds.sol = ws.lu.solve(ds.rhs);
+  ds.rhs_z.noalias() = ds.NtM * ds.dvdot0;
+  ds.rhs_z.noalias() += ds.NtC * ds.dv0;
+  ds.rhs_z *= -bh2;
+  ds.rhs_z.middleCols(2 * r, nu) += (bh2 * w0) * ds.NtA;
+  ds.rhs_z.middleCols(2 * r + nu, nu) += (bh2 * w1) * ds.NtA;
+  ds.y = ds.lu_z.solve(ds.rhs_z);
 
-  ds.dq = ds.sol.topRows(r);
-  ds.dlambda = ds.sol.bottomRows(m) / bh2;
+  ds.dq.noalias() = ds.N * ds.y;
   ds.da = (ds.dq - ds.hist) / bh2;
   ds.dv = ds.dv0 + (p.gamma / (h * p.beta)) * ds.dq;
   ds.dvdot = ds.dvdot0 + ((1.0 - p.alpha_m) / ((1.0 - p.alpha_f) * bh2)) * ds.dq;

@@ -38,7 +38,7 @@ struct GeneralizedAlphaWorkspace {
   explicit GeneralizedAlphaWorkspace(const Model& model);
   ModelData data;
   Mat S;                         // (r + m)², iteration matrix (or the start matrix [M Bᵀ; B 0])
-  Eigen::PartialPivLU<Mat> lu;   // factorization of S; valid at the converged state after step()
+  Eigen::PartialPivLU<Mat> lu;   // factorization of S (of the start matrix after start())
   Vec rhs, sol;                  // r + m
   Vec q_prev, v_prev, vdot_prev, a_prev;
   Vec zero_r;
@@ -55,12 +55,13 @@ struct StepReport {
 // On success ws.lu holds the factorization of the start matrix (reused by the sensitivity start).
 bool start(const Model& model, GeneralizedAlphaWorkspace& ws, const Eigen::Ref<const Vec>& u, StepState& s);
 
-// One step t → t + h with u(t + h) = u_next, in place. On success the matrices in ws.data and the
-// factorization ws.lu are those of the converged state (when `factorize_at_solution`), ready for the
-// sensitivity step. The previous state is kept in ws.*_prev.
+// One step t → t + h with u(t + h) = u_next, in place. With `tangent_at_solution`, on success
+// ws.S.topLeftCorner(r, r) holds the dynamic block (1−α_m)/(1−α_f) M + γh C_t + βh² K_t and ws.data
+// holds M, C_t, B at the converged state, ready for the sensitivity step. The previous state is
+// kept in ws.*_prev.
 StepReport step(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
                 const Eigen::Ref<const Vec>& u_next, const NewtonOptions& opt, StepState& s,
-                bool factorize_at_solution);
+                bool tangent_at_solution);
 
 struct ProjectionReport {
   bool converged = false;
