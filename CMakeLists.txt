@@ -28,7 +28,8 @@ add_library(umdms_core STATIC
   cpp/src/statics.cpp
   cpp/src/generalized_alpha.cpp
   cpp/src/sensitivity.cpp
-  cpp/src/integrator.cpp)
+  cpp/src/integrator.cpp
+  cpp/src/shooting.cpp)
 target_include_directories(umdms_core PUBLIC cpp/include)
 target_link_libraries(umdms_core PUBLIC Eigen3::Eigen)
 set_target_properties(umdms_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -55,7 +56,8 @@ pybind11_add_module(_core
   cpp/bindings/module.cpp
   cpp/bindings/bind_model.cpp
   cpp/bindings/bind_statics.cpp
-  cpp/bindings/bind_integrator.cpp)
+  cpp/bindings/bind_integrator.cpp
+  cpp/bindings/bind_shooting.cpp)
 target_link_libraries(_core PRIVATE umdms_core)
 install(TARGETS _core DESTINATION umdms)
 

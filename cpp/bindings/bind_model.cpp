@@ -126,4 +126,24 @@ void bind_model(py::module_& m) {
       },
       "model"_a, "data"_a, "q"_a, "v"_a, "a"_a, "lam"_a, "t"_a, "request"_a,
       "Fill the requested quantities of data at (q (r), v (r), a (r), lam (m), t).");
+
+  using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  m.def(
+      "outputs",
+      [](const Model& mo, const Eigen::Ref<const RowMat>& Q) {
+        if (Q.cols() != mo.nq()) throw std::invalid_argument("Q must have shape (K, r)");
+        if (!Q.allFinite()) throw std::invalid_argument("Q contains NaN or inf");
+        RowMat Y(Q.rows(), mo.n_outputs());
+        {
+          py::gil_scoped_release release;
+          ModelData d(mo);
+          const Vec zr = Vec::Zero(mo.nq()), zm = Vec::Zero(mo.n_constraints());
+          for (Index k = 0; k < Q.rows(); ++k) {
+            evaluate(mo, d, Q.row(k).transpose(), zr, zr, zm, 0.0, kOutputs);
+            Y.row(k) = d.y.transpose();
+          }
+        }
+        return Y;
+      },
+      "model"_a, "Q"_a, "Outputs y(q) for each row of Q (K, r): (K, n_y).");
 }

@@ -91,6 +91,31 @@ void bind_statics(py::module_& m) {
         return equilibrium_rate(mo, d, q, lam, y_d_dot, t);
       },
       "model"_a, "q"_a, "lam"_a, "y_d_dot"_a, "t"_a, "(q_dot, lam_dot, u_dot) of the equilibrium: eqs. (30-32).");
+  py::class_<RigidMotion>(m, "RigidMotion")
+      .def_readonly("q", &RigidMotion::q)
+      .def_readonly("v", &RigidMotion::v)
+      .def_readonly("u", &RigidMotion::u)
+      .def_readonly("lam", &RigidMotion::lambda)
+      .def_readonly("ok", &RigidMotion::ok)
+      .def_readonly("failed_index", &RigidMotion::failed_index)
+      .def_readonly("message", &RigidMotion::message);
+  m.def(
+      "rigid_motion",
+      [](const Model& mo, const Eigen::Ref<const Vec>& t, const Mat& Y, const Mat& Ydot,
+         const Eigen::Ref<const Vec>& q_guess, double tol, int max_iter) {
+        const Index K = t.size(), ny = mo.n_outputs();
+        if (!t.allFinite()) throw std::invalid_argument("t contains NaN or inf");
+        if (Y.rows() != K || Y.cols() != ny || Ydot.rows() != K || Ydot.cols() != ny)
+          throw std::invalid_argument("Y and Ydot must have shape (len(t), n_outputs)");
+        if (!Y.allFinite() || !Ydot.allFinite()) throw std::invalid_argument("Y or Ydot contains NaN or inf");
+        bind::check_vector(q_guess, mo.nq(), "q_guess");
+        const NewtonSettings s = settings(tol, max_iter);
+        py::gil_scoped_release release;
+        ModelData d(mo);
+        return rigid_motion(mo, d, t, Y, Ydot, q_guess, s);
+      },
+      "model"_a, "t"_a, "Y"_a, "Ydot"_a, "q_guess"_a, "tol"_a = 1e-12, "max_iter"_a = 100,
+      "Equilibrium motion (eqs. 26, 30-32) at the times t: rows of q, v, u, lam.");
   m.def(
       "zero_dynamics",
       [](const Model& mo, const Eigen::Ref<const Vec>& q, double t, double rest_tol) {

@@ -199,6 +199,38 @@ EquilibriumRate equilibrium_rate(const Model& model, ModelData& d, const Eigen::
   return out;
 }
 
+RigidMotion rigid_motion(const Model& model, ModelData& d, const Eigen::Ref<const Vec>& t, const Mat& Y,
+                         const Mat& Ydot, const Eigen::Ref<const Vec>& q_guess, const NewtonSettings& s) {
+  const Index K = t.size();
+  RigidMotion out;
+  out.q = Mat::Zero(K, model.nq());
+  out.v = Mat::Zero(K, model.nq());
+  out.u = Mat::Zero(K, model.n_inputs());
+  out.lambda = Mat::Zero(K, model.n_constraints());
+  Vec guess = q_guess;
+  for (Index k = 0; k < K; ++k) {
+    const EquilibriumResult eq = solve_static_equilibrium(model, d, Y.row(k).transpose(), t[k], guess, s);
+    if (!eq.converged) {
+      out.failed_index = static_cast<int>(k);
+      out.message = "at t = " + std::to_string(t[k]) + ": " + eq.message;
+      return out;
+    }
+    const EquilibriumRate rate = equilibrium_rate(model, d, eq.q, eq.lambda, Ydot.row(k).transpose(), t[k]);
+    if (!rate.ok) {
+      out.failed_index = static_cast<int>(k);
+      out.message = "at t = " + std::to_string(t[k]) + ": " + rate.message;
+      return out;
+    }
+    out.q.row(k) = eq.q.transpose();
+    out.v.row(k) = rate.q_dot.transpose();
+    out.u.row(k) = eq.u.transpose();
+    out.lambda.row(k) = eq.lambda.transpose();
+    guess = eq.q;
+  }
+  out.ok = true;
+  return out;
+}
+
 ZeroDynamics zero_dynamics(const Model& model, ModelData& d, const Eigen::Ref<const Vec>& q, double t,
                            double rest_tol) {
   const Index r = model.nq(), m = model.n_constraints(), nu = model.n_inputs(), ny = model.n_outputs();

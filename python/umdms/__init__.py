@@ -23,6 +23,11 @@ from .integrator import (
     project_state,
     simulate,
 )
+from . import problem as objective
+from . import trajectory
+from .problem import InverseDynamicsProblem
+from .shooting import solve_dms
+from .solution import Solution, load
 from . import examples
 
 __version__ = "0.1.0"
@@ -31,5 +36,6 @@ __all__ = [
     "_core", "examples", "Evaluation", "Fixed", "Model", "ModelBuilder", "fixed", "Equilibrium",
     "ZeroDynamics", "equilibrium_rate", "solve_kinematics", "static_equilibrium", "zero_dynamics",
     "zero_dynamics_poles", "IntegrationError", "IntervalMap", "SimulationResult", "generalized_alpha_parameters",
-    "interval_map", "project_state", "simulate", "__version__",
+    "interval_map", "project_state", "simulate", "objective", "trajectory", "InverseDynamicsProblem",
+    "solve_dms", "Solution", "load", "__version__",
 ]

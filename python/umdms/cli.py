@@ -1,13 +1,16 @@
-"""Command line: ``umdms check cart-three-arms``."""
+"""Command line: ``umdms check cart-three-arms`` and ``umdms solve cart-three-arms``."""
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
+from pathlib import Path
 
 import numpy as np
 
 from . import examples
+from ._io import atomic_write
 from .statics import zero_dynamics_poles
 
 EXAMPLES = ("cart-three-arms",)
@@ -35,6 +38,36 @@ def _check(name: str) -> int:
     return 0
 
 
+def _solve(args: argparse.Namespace) -> int:
+    from .plots import save_plots
+    from .shooting import solve_dms
+
+    problem = examples.cart_three_arms_problem()
+    sol = solve_dms(problem, N=args.N, M=args.M, rho_inf=args.rho_inf, threads=args.threads, tol=args.tol,
+                    max_iter=args.max_iter, progress=not args.quiet)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    sol.save(out / "solution.npz")
+    summary = sol.summary()
+    _write_json(out / "summary.json", summary)
+    pngs = save_plots(sol, out)
+    t = sol.timings
+    err = sol.output_error()
+    print(f"status: {'success' if sol.success else 'FAILED'} (Ipopt {sol.status}: {sol.message})")
+    print(f"iterations: {sol.iterations}, objective J = {sol.objective:.6e}")
+    print(f"time: total {t['total']:.3f} s = evaluation {t['evaluation']:.3f} s + solver {t['solver']:.3f} s "
+          f"+ initial guess {t['initial_guess']:.3f} s + dense replay {t['dense']:.3f} s")
+    print(f"max |beta| = {summary['max_abs_internal']:.6f} rad; beta(t0) = {sol.internal[0]:+.2e}, "
+          f"beta(tf) = {sol.internal[-1]:+.2e}")
+    print(f"output error: nodes {err['nodes_max']:.2e} m, dense {err['dense_max']:.2e} m")
+    print(f"wrote {out / 'solution.npz'}, {out / 'summary.json'}, " + ", ".join(str(p) for p in pngs))
+    return 0 if sol.success else 1
+
+
+def _write_json(path: Path, data: dict) -> None:
+    atomic_write(path, lambda fh: fh.write(json.dumps(data, indent=2, default=float).encode()))
+
+
 def _clean(x: np.ndarray) -> np.ndarray:
     """Round-off below 1e-12 printed as 0 rather than -0.000000."""
     return np.where(np.abs(x) < 1e-12, 0.0, x)
@@ -49,9 +82,24 @@ def main(argv: list[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     check = sub.add_parser("check", help="build an example model and print its structure and zero dynamics")
     check.add_argument("example", choices=EXAMPLES)
+    solve = sub.add_parser("solve", help="feedforward inputs by direct multiple shooting; writes npz, JSON, PNGs")
+    solve.add_argument("example", choices=EXAMPLES)
+    solve.add_argument("--N", type=int, default=80, help="shooting intervals (default 80)")
+    solve.add_argument("--M", type=int, default=5, help="generalized-alpha steps per interval (default 5)")
+    solve.add_argument("--rho-inf", type=float, default=0.8, help="spectral radius at infinity (default 0.8)")
+    solve.add_argument("--threads", type=int, default=None, help="threads for the intervals (default: all cores)")
+    solve.add_argument("--tol", type=float, default=1e-6, help="Ipopt tolerance (default 1e-6)")
+    solve.add_argument("--max-iter", type=int, default=100, help="Ipopt iterations at most (default 100)")
+    solve.add_argument("--out", default="umdms-out", help="output folder (default umdms-out)")
+    solve.add_argument("--quiet", action="store_true", help="no per-iteration progress")
     args = parser.parse_args(argv)
     if args.command == "check":
         return _check(args.example)
+    if args.command == "solve":
+        try:
+            return _solve(args)
+        except (ValueError, TypeError) as exc:
+            parser.error(str(exc))
     return 2  # pragma: no cover - argparse rejects unknown commands
 
 

@@ -54,6 +54,19 @@ EquilibriumRate equilibrium_rate(const Model& model, ModelData& data, const Eige
                                  const Eigen::Ref<const Vec>& lambda, const Eigen::Ref<const Vec>& y_d_dot,
                                  double t);
 
+struct RigidMotion {
+  Mat q, v, u, lambda;  // K × r, K × r, K × s, K × m: one row per time
+  bool ok = false;
+  int failed_index = -1;
+  std::string message;
+};
+
+// The equilibrium (rigid) motion of section 5 at the times t (K): eq. (26) at each time, started from
+// the previous solution (the first from q_guess), and its rate (30–32) for the velocities. Y, Ydot:
+// K × n_y desired outputs and their rates.
+RigidMotion rigid_motion(const Model& model, ModelData& data, const Eigen::Ref<const Vec>& t, const Mat& Y,
+                         const Mat& Ydot, const Eigen::Ref<const Vec>& q_guess, const NewtonSettings& s = {});
+
 struct ZeroDynamics {
   Vec lambda, u;         // equilibrium multipliers and inputs at q
   Mat N;                 // r × n_z, orthonormal basis of ker [B; D]: motions with outputs fixed

@@ -14,8 +14,11 @@ from typing import Any
 
 import numpy as np
 
+from .. import problem as objectives
 from ..model import Model, ModelBuilder, fixed
+from ..problem import InverseDynamicsProblem
 from ..statics import static_equilibrium
+from ..trajectory import CircularArc, Constant, PathTrajectory, RestToRest, Stack
 
 # End-effector path of the JSON task: EF_d = c + R (cos φ, sin φ), starting at φ = π.
 PATH_CENTRE = (1.0, 0.5)
@@ -108,3 +111,29 @@ def cart_three_arms_initial_configuration(model: Model | None = None) -> np.ndar
     model = cart_three_arms() if model is None else model
     y0 = np.array([0.0, PATH_CENTRE[0] - PATH_RADIUS, PATH_CENTRE[1]])
     return static_equilibrium(model, y0, 0.0, model.q_ref).q
+
+
+BETA = {"theta8": 1.0, "theta5": -1.0}  # β = θ8 − θ5, the passive joint
+
+
+def cart_three_arms_trajectory(data: dict[str, Any] | None = None) -> Stack:
+    """y_d = (x_d, EF_x, EF_y): cart held at 0, end effector over the semicircle with the degree-7 law."""
+    task = (cart_three_arms_data() if data is None else data)["task"]
+    law = RestToRest(task["t1"], task["t2"])
+    return Stack(Constant([0.0]), PathTrajectory(CircularArc(PATH_CENTRE, PATH_RADIUS, math.pi, 0.0), law))
+
+
+def cart_three_arms_problem(objective: str = "beta", data: dict[str, Any] | None = None,
+                            model: Model | None = None) -> InverseDynamicsProblem:
+    """The benchmark task of the JSON: t0 = 0, tf = 2.0 (pre-actuation to t1 = 0.2, post from t2 = 1.7).
+
+    objective: "beta" (J = ∫β², the JSON's), "beta_deviation" (∫(β − β_e)², needed with gravity).
+    """
+    data = cart_three_arms_data() if data is None else data
+    model = cart_three_arms(data) if model is None else model
+    terms = {"beta": objectives.internal(BETA), "beta_deviation": objectives.internal_deviation(BETA)}
+    if objective not in terms:
+        raise ValueError(f"objective must be one of {sorted(terms)}, got {objective!r}")
+    task = data["task"]
+    return InverseDynamicsProblem(model, cart_three_arms_trajectory(data), task["t0"], task["tf"], terms[objective],
+                                  internal=BETA, internal_name="beta")

@@ -1,0 +1,109 @@
+// The direct multiple shooting NLP: structure, one evaluation, dense trajectories.
+#include <pybind11/eigen.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "checks.hpp"
+#include "umdms/shooting.hpp"
+
+namespace py = pybind11;
+using namespace umdms;
+using namespace pybind11::literals;
+using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using IntVec = Eigen::Matrix<int, Eigen::Dynamic, 1>;
+
+namespace {
+
+py::dict report_dict(const ShootingReport& r) {
+  return py::dict("ok"_a = r.ok, "failed_interval"_a = r.failed_interval,
+                  "failed_step"_a = r.integration.failed_step, "residual"_a = r.integration.residual,
+                  "newton_iterations"_a = r.newton_iterations, "message"_a = r.message);
+}
+
+}  // namespace
+
+void bind_shooting(py::module_& m) {
+  py::class_<ShootingNLP>(m, "ShootingNLP", "Direct multiple shooting NLP (paper eq. 11-16); one workspace per interval.")
+      .def(py::init([](std::shared_ptr<Model> model, int N, int M, double t0, double tf, double rho_inf, double tol,
+                       int max_iter, int threads, bool dynamic_schedule, const Mat& y_d, const py::list& terms) {
+             if (!(tol > 0.0)) throw std::invalid_argument("tol must be > 0");
+             if (max_iter < 1) throw std::invalid_argument("max_iter must be >= 1");
+             if (!y_d.allFinite()) throw std::invalid_argument("y_d contains NaN or inf");
+             ShootingSettings s;
+             s.N = N;
+             s.M = M;
+             s.t0 = t0;
+             s.tf = tf;
+             s.rho_inf = rho_inf;
+             s.newton = NewtonOptions{tol, max_iter};
+             s.threads = threads;
+             s.dynamic_schedule = dynamic_schedule;
+             std::vector<ObjectiveTerm> obj;
+             for (const auto& item : terms) {
+               auto t = item.cast<py::tuple>();
+               obj.push_back(ObjectiveTerm{t[0].cast<Vec>(), t[1].cast<Vec>(), t[2].cast<double>(), t[3].cast<bool>()});
+             }
+             return std::make_unique<ShootingNLP>(model, s, y_d, std::move(obj));
+           }),
+           "model"_a, "N"_a, "M"_a, "t0"_a, "tf"_a, "rho_inf"_a, "tol"_a, "max_iter"_a, "threads"_a,
+           "dynamic_schedule"_a, "y_d"_a, "objective"_a,
+           "y_d: (N+1, n_y) outputs at the nodes; objective: list of (a (2r+s), b (N+1), weight, terminal).")
+      .def_property_readonly("n_variables", &ShootingNLP::n_variables)
+      .def_property_readonly("n_constraints", &ShootingNLP::n_constraints)
+      .def_property_readonly("n_nonzeros", &ShootingNLP::n_nonzeros)
+      .def_property_readonly("step", &ShootingNLP::step, "h = (tf - t0)/(N M)")
+      .def("jacobian_structure",
+           [](const ShootingNLP& p) {
+             return py::make_tuple(Eigen::Map<const IntVec>(p.jacobian_rows().data(), p.n_nonzeros()),
+                                   Eigen::Map<const IntVec>(p.jacobian_cols().data(), p.n_nonzeros()));
+           },
+           "(rows, cols) of the Jacobian triplets, fixed; evaluate() writes values in this order.")
+      .def(
+          "evaluate",
+          [](ShootingNLP& p, const Eigen::Ref<const Vec>& x, bool with_jacobian) {
+            bind::check_vector(x, p.n_variables(), "x");
+            Vec c = Vec::Zero(p.n_constraints()), grad = Vec::Zero(p.n_variables());
+            Vec jac = Vec::Zero(with_jacobian ? p.n_nonzeros() : 0);
+            double f = 0.0;
+            ShootingReport rep;
+            {
+              py::gil_scoped_release release;
+              rep = p.evaluate(x, c, jac, f, grad, with_jacobian);
+            }
+            py::dict out = report_dict(rep);
+            out["c"] = c;
+            out["f"] = f;
+            out["grad"] = grad;
+            if (with_jacobian) out["jac"] = jac;
+            return out;
+          },
+          "x"_a, "with_jacobian"_a = true,
+          "Constraints c, Jacobian values jac (nnz), objective f and gradient at x; report fields.")
+      .def(
+          "objective",
+          [](const ShootingNLP& p, const Eigen::Ref<const Vec>& x) {
+            bind::check_vector(x, p.n_variables(), "x");
+            Vec grad = Vec::Zero(p.n_variables());
+            const double f = p.objective(x, grad);
+            return py::make_tuple(f, grad);
+          },
+          "x"_a)
+      .def(
+          "dense",
+          [](ShootingNLP& p, const Eigen::Ref<const Vec>& x) {
+            bind::check_vector(x, p.n_variables(), "x");
+            Trajectory traj;
+            ShootingReport rep;
+            {
+              py::gil_scoped_release release;
+              rep = p.dense(x, traj);
+            }
+            py::dict out = report_dict(rep);
+            out["q"] = RowMat(traj.q.transpose());
+            out["v"] = RowMat(traj.v.transpose());
+            out["vdot"] = RowMat(traj.vdot.transpose());
+            out["lam"] = RowMat(traj.lambda.transpose());
+            return out;
+          },
+          "x"_a, "Every step of every interval from the nodes of x: q, v, vdot (N M + 1, r), lam.");
+}

@@ -1,0 +1,97 @@
+// Direct multiple shooting NLP (paper sections 3 and 6, design.md §4).
+//
+// N intervals of M generalized-α steps, h = (tf − t0)/(N M). Variables x = (x⁰, …, x^N) with
+// xᵏ = (q0ᵏ, v0ᵏ, uᵏ), n = (N + 1)(2r + s). Constraints in the order of eq. (15):
+//
+//     c_kin  = (Φ(q0⁰), B(q0⁰) v0⁰)                                     2m rows      (13)
+//     c_trᵏ  = y(q0ᵏ) − y_d(tᵏ)                     k = 0 … N             n_y rows     (14)
+//     c_contᵏ = (q_end(xᵏ, uᵏ⁺¹) − q0ᵏ⁺¹, v_end(xᵏ, uᵏ⁺¹) − v0ᵏ⁺¹)  k < N  2r rows      (12)
+//
+// laid out as c_kin, then per node k: c_trᵏ followed (k < N) by c_contᵏ. The Jacobian structure is
+// fixed at construction (triplets); evaluate() writes values in that order. The objective is a sum
+// of squared linear functions of the node variables, integrated over the nodes by the trapezoidal
+// rule, plus terminal terms at node N.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "umdms/integrator.hpp"
+
+namespace umdms {
+
+// One objective term: weight · Σ_k ω_k (aᵀ xᵏ − b_k)², ω_k the trapezoidal weights h_s (½ h_s at the
+// ends) for a running term, ω_N = 1 and ω_k = 0 otherwise for a terminal term.
+struct ObjectiveTerm {
+  Vec a;                 // 2r + s: the linear function of (q, v, u) at a node
+  Vec b;                 // N + 1: its target value at each node
+  double weight = 1.0;
+  bool terminal = false;
+};
+
+struct ShootingSettings {
+  int N = 80, M = 5;
+  double t0 = 0.0, tf = 1.0;
+  double rho_inf = 0.8;
+  NewtonOptions newton;
+  int threads = 1;
+  bool dynamic_schedule = true;  // OpenMP schedule of the interval loop
+};
+
+struct ShootingReport {
+  bool ok = false;
+  int failed_interval = -1;
+  IntegrationReport integration;  // of the failed interval, or of interval 0
+  int newton_iterations = 0;      // over all intervals and steps
+  std::string message;
+};
+
+class ShootingNLP {
+ public:
+  // y_d: (N + 1) × n_y desired outputs at the node times. Throws std::invalid_argument on bad sizes.
+  ShootingNLP(std::shared_ptr<const Model> model, const ShootingSettings& settings, const Mat& y_d,
+              std::vector<ObjectiveTerm> objective);
+
+  Index n_variables() const { return n_x_ * (set_.N + 1); }
+  Index n_constraints() const { return n_c_; }
+  Index n_nonzeros() const { return static_cast<Index>(rows_.size()); }
+  const std::vector<int>& jacobian_rows() const { return rows_; }
+  const std::vector<int>& jacobian_cols() const { return cols_; }
+  const ShootingSettings& settings() const { return set_; }
+  double node_time(int k) const { return set_.t0 + k * h_s_; }
+  double step() const { return h_; }
+
+  // At x (n): constraints c (n_c), Jacobian values jac (nnz, when with_jacobian), objective f and its
+  // gradient grad (n). The N interval integrations run in parallel, each in its own workspace.
+  ShootingReport evaluate(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> c, Eigen::Ref<Vec> jac, double& f,
+                          Eigen::Ref<Vec> grad, bool with_jacobian);
+
+  // Objective and gradient only (no integration).
+  double objective(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> grad) const;
+
+  // Every step of every interval from the node values of x: traj sized for N·M steps (N M + 1 columns;
+  // the last column of an interval is the integrated end state, not the next node).
+  ShootingReport dense(const Eigen::Ref<const Vec>& x, Trajectory& traj);
+
+ private:
+  ShootingReport integrate_all(const Eigen::Ref<const Vec>& x, bool with_jacobian, std::vector<Trajectory>* steps);
+  void build_structure();
+
+  std::shared_ptr<const Model> model_;
+  ShootingSettings set_;
+  IntegrationSettings integ_;
+  Mat y_d_;
+  std::vector<ObjectiveTerm> objective_;
+  Index r_, m_, s_, ny_, n_x_, n_c_;
+  double h_s_, h_;
+  std::vector<int> rows_, cols_;
+  // Per interval, allocated once: workspace, end state and its Jacobian, report.
+  std::vector<IntegratorWorkspace> ws_;
+  std::vector<Vec> q_end_, v_end_;
+  std::vector<Mat> jac_;
+  std::vector<IntegrationReport> reports_;
+  ModelData data_;  // for c_kin and the last node's c_tr
+};
+
+}  // namespace umdms

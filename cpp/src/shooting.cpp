@@ -1,0 +1,178 @@
+#include "umdms/shooting.hpp"
+
+#include <stdexcept>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace umdms {
+
+ShootingNLP::ShootingNLP(std::shared_ptr<const Model> model, const ShootingSettings& settings, const Mat& y_d,
+                         std::vector<ObjectiveTerm> objective)
+    : model_(std::move(model)),
+      set_(settings),
+      y_d_(y_d),
+      objective_(std::move(objective)),
+      r_(model_->nq()),
+      m_(model_->n_constraints()),
+      s_(model_->n_inputs()),
+      ny_(model_->n_outputs()),
+      n_x_(2 * r_ + s_),
+      data_(*model_) {
+  if (set_.N < 1) throw std::invalid_argument("N must be >= 1");
+  if (set_.M < 1) throw std::invalid_argument("M must be >= 1");
+  if (set_.threads < 1) throw std::invalid_argument("threads must be >= 1");
+  if (!(set_.tf > set_.t0)) throw std::invalid_argument("t0 must be < tf");
+  if (y_d_.rows() != set_.N + 1 || y_d_.cols() != ny_)
+    throw std::invalid_argument("y_d must have shape (N + 1, n_outputs)");
+  for (const auto& t : objective_)
+    if (t.a.size() != n_x_ || t.b.size() != set_.N + 1)
+      throw std::invalid_argument("objective term: a must have length 2r + s and b length N + 1");
+  h_s_ = (set_.tf - set_.t0) / set_.N;
+  h_ = h_s_ / set_.M;
+  integ_.h = h_;
+  integ_.scheme = GeneralizedAlpha(set_.rho_inf);
+  integ_.newton = set_.newton;
+  n_c_ = 2 * m_ + (set_.N + 1) * ny_ + set_.N * 2 * r_;
+  ws_.reserve(set_.N);
+  for (int k = 0; k < set_.N; ++k) ws_.emplace_back(*model_);
+  q_end_.assign(set_.N, Vec::Zero(r_));
+  v_end_.assign(set_.N, Vec::Zero(r_));
+  jac_.assign(set_.N, Mat::Zero(2 * r_, 2 * r_ + 2 * s_));
+  reports_.resize(set_.N);
+  build_structure();
+}
+
+void ShootingNLP::build_structure() {
+  auto dense = [this](Index row0, Index col0, Index nr, Index nc) {  // column-major block
+    for (Index j = 0; j < nc; ++j)
+      for (Index i = 0; i < nr; ++i) {
+        rows_.push_back(static_cast<int>(row0 + i));
+        cols_.push_back(static_cast<int>(col0 + j));
+      }
+  };
+  dense(0, 0, m_, r_);       // ∂Φ/∂q⁰
+  dense(m_, 0, m_, 2 * r_);  // ∂(B v)/∂(q⁰, v⁰)
+  for (int k = 0; k <= set_.N; ++k) {
+    const Index row0 = 2 * m_ + k * (ny_ + 2 * r_), col0 = k * n_x_;
+    dense(row0, col0, ny_, r_);  // D on qᵏ
+    if (k == set_.N) break;
+    const Index rc = row0 + ny_;
+    dense(rc, col0, 2 * r_, n_x_);  // ∂(q_end, v_end)/∂xᵏ
+    for (Index i = 0; i < 2 * r_; ++i) {  // −I on (qᵏ⁺¹, vᵏ⁺¹)
+      rows_.push_back(static_cast<int>(rc + i));
+      cols_.push_back(static_cast<int>(col0 + n_x_ + i));
+    }
+    dense(rc, col0 + n_x_ + 2 * r_, 2 * r_, s_);  // ∂(q_end, v_end)/∂uᵏ⁺¹
+  }
+}
+
+ShootingReport ShootingNLP::integrate_all(const Eigen::Ref<const Vec>& x, bool with_jacobian,
+                                          std::vector<Trajectory>* steps) {
+  const int N = set_.N;
+#pragma omp parallel for num_threads(set_.threads) schedule(runtime)
+  for (int k = 0; k < N; ++k) {
+    const Index o = k * n_x_, o1 = o + n_x_;
+    reports_[k] = shooting_interval(*model_, ws_[k], integ_, set_.M, node_time(k), x.segment(o, r_),
+                                    x.segment(o + r_, r_), x.segment(o + 2 * r_, s_), x.segment(o1 + 2 * r_, s_),
+                                    q_end_[k], v_end_[k], with_jacobian ? &jac_[k] : nullptr,
+                                    steps ? &(*steps)[k] : nullptr);
+  }
+  ShootingReport rep;
+  for (int k = 0; k < N; ++k) {
+    rep.newton_iterations += reports_[k].newton_iterations;
+    if (!reports_[k].ok && rep.failed_interval < 0) {
+      rep.failed_interval = k;
+      rep.integration = reports_[k];
+      rep.message = "interval " + std::to_string(k) + ": " + reports_[k].message;
+    }
+  }
+  rep.ok = rep.failed_interval < 0;
+  if (rep.ok) rep.integration = reports_[0];
+  return rep;
+}
+
+ShootingReport ShootingNLP::evaluate(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> c, Eigen::Ref<Vec> jac,
+                                     double& f, Eigen::Ref<Vec> grad, bool with_jacobian) {
+  // The OpenMP schedule is set per call: dynamic balances intervals whose Newton work differs.
+#ifdef _OPENMP
+  omp_set_schedule(set_.dynamic_schedule ? omp_sched_dynamic : omp_sched_static, set_.dynamic_schedule ? 1 : 0);
+#endif
+  ShootingReport rep = integrate_all(x, with_jacobian, nullptr);
+  f = objective(x, grad);
+  if (!rep.ok) return rep;
+
+  const Vec zr = Vec::Zero(r_), zm = Vec::Zero(m_);
+  const Index nn = ny_ * r_ + 2 * r_ * n_x_ + 2 * r_ + 2 * r_ * s_;  // Jacobian entries per node k < N
+  // c_kin
+  {
+    umdms::evaluate(*model_, data_, x.head(r_), x.segment(r_, r_), zr, zm, set_.t0, kConstraints | kConstraintRate);
+    c.head(m_) = data_.Phi;
+    c.segment(m_, m_).noalias() = data_.B * x.segment(r_, r_);
+    if (with_jacobian) {
+      Eigen::Map<Mat>(jac.data(), m_, r_) = data_.B;
+      Eigen::Map<Mat> bv(jac.data() + m_ * r_, m_, 2 * r_);
+      bv.leftCols(r_) = data_.dBv_dq;
+      bv.rightCols(r_) = data_.B;
+    }
+  }
+  const Index off0 = 3 * m_ * r_;
+  for (int k = 0; k <= set_.N; ++k) {
+    const Index row0 = 2 * m_ + k * (ny_ + 2 * r_), o = k * n_x_, vo = off0 + k * nn;
+    umdms::evaluate(*model_, data_, x.segment(o, r_), zr, zr, zm, node_time(k), kOutputs);
+    c.segment(row0, ny_) = data_.y - y_d_.row(k).transpose();
+    if (with_jacobian) Eigen::Map<Mat>(jac.data() + vo, ny_, r_) = data_.D;
+    if (k == set_.N) break;
+    const Index rc = row0 + ny_;
+    c.segment(rc, r_) = q_end_[k] - x.segment(o + n_x_, r_);
+    c.segment(rc + r_, r_) = v_end_[k] - x.segment(o + n_x_ + r_, r_);
+    if (with_jacobian) {
+      Index p = vo + ny_ * r_;
+      Eigen::Map<Mat>(jac.data() + p, 2 * r_, n_x_) = jac_[k].leftCols(n_x_);
+      p += 2 * r_ * n_x_;
+      jac.segment(p, 2 * r_).setConstant(-1.0);
+      p += 2 * r_;
+      Eigen::Map<Mat>(jac.data() + p, 2 * r_, s_) = jac_[k].rightCols(s_);
+    }
+  }
+  return rep;
+}
+
+double ShootingNLP::objective(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> grad) const {
+  grad.setZero();
+  double f = 0.0;
+  const int N = set_.N;
+  for (const auto& term : objective_) {
+    for (int k = 0; k <= N; ++k) {
+      const double w = term.terminal ? (k == N ? 1.0 : 0.0) : (k == 0 || k == N ? 0.5 * h_s_ : h_s_);
+      if (w == 0.0) continue;
+      const double e = term.a.dot(x.segment(k * n_x_, n_x_)) - term.b[k];
+      f += term.weight * w * e * e;
+      grad.segment(k * n_x_, n_x_) += (2.0 * term.weight * w * e) * term.a;
+    }
+  }
+  return f;
+}
+
+ShootingReport ShootingNLP::dense(const Eigen::Ref<const Vec>& x, Trajectory& traj) {
+  const int N = set_.N, M = set_.M;
+  std::vector<Trajectory> steps;
+  steps.reserve(N);
+  for (int k = 0; k < N; ++k) steps.emplace_back(*model_, M);
+#ifdef _OPENMP
+  omp_set_schedule(omp_sched_dynamic, 1);
+#endif
+  ShootingReport rep = integrate_all(x, false, &steps);
+  traj = Trajectory(*model_, N * M);
+  for (int k = 0; k < N; ++k) {
+    const int cols = (k == N - 1) ? M + 1 : M;  // interior joins take the next node's value
+    traj.q.middleCols(k * M, cols) = steps[k].q.leftCols(cols);
+    traj.v.middleCols(k * M, cols) = steps[k].v.leftCols(cols);
+    traj.vdot.middleCols(k * M, cols) = steps[k].vdot.leftCols(cols);
+    traj.lambda.middleCols(k * M, cols) = steps[k].lambda.leftCols(cols);
+  }
+  return rep;
+}
+
+}  // namespace umdms

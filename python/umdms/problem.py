@@ -1,0 +1,160 @@
+"""The inverse dynamics problem: model, desired outputs over [t0, tf], objective (paper eq. 4).
+
+The objective is a weighted sum of squared linear functions of the node variables (q, q̇, u):
+
+- :func:`internal` — (cᵀq)², e.g. β² with c picking θ8 − θ5 (paper eq. 40);
+- :func:`internal_deviation` — (cᵀ(q − q_e(t)))², the deviation from the equilibrium (rigid) motion of
+  eqs. (26–32): the right choice as soon as gravity or a preload makes the rest value of cᵀq non-zero;
+- :func:`internal_rate` — (cᵀq̇)²;  :func:`inputs` — uᵀWu;
+- :func:`terminal` — any of these evaluated at tf only (the term E of eq. 4).
+
+Running terms are integrated over the shooting nodes by the trapezoidal rule.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Any, Mapping, Sequence, Union
+
+import numpy as np
+
+from ._checks import as_array, finite_number
+from .model import Model
+from .trajectory import Trajectory
+
+__all__ = ["Term", "internal", "internal_deviation", "internal_rate", "inputs", "terminal", "InverseDynamicsProblem"]
+
+Coefficients = Union[Mapping[str, float], Sequence[float], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Term:
+    """weight · (c_qᵀ q + c_vᵀ q̇ + c_uᵀ u − target(t))², one squared linear function of a node.
+
+    ``kind`` names the term; ``coefficients`` is what the user gave (coordinate names or an array);
+    ``relative_to_equilibrium`` makes target(t) = c_qᵀ q_e(t); ``terminal`` evaluates it at tf only.
+    Inputs terms (uᵀWu) are expanded into one Term per eigenvector of W.
+    """
+
+    kind: str
+    coefficients: Any
+    weight: float = 1.0
+    relative_to_equilibrium: bool = False
+    terminal: bool = False
+    input_vector: Any = None
+
+
+def _weight(w: Any) -> float:
+    w = finite_number(w, "weight")
+    if w < 0:
+        raise ValueError(f"weight must be >= 0, got {w}")
+    return w
+
+
+def internal(coefficients: Coefficients, weight: float = 1.0) -> Term:
+    """(cᵀq)²; coefficients by coordinate name ({'theta8': 1, 'theta5': -1}) or as an array (r,)."""
+    return Term("internal", coefficients, _weight(weight))
+
+
+def internal_deviation(coefficients: Coefficients, weight: float = 1.0) -> Term:
+    """(cᵀ(q − q_e(t)))² with q_e the equilibrium (rigid) motion along the trajectory."""
+    return Term("internal_deviation", coefficients, _weight(weight), relative_to_equilibrium=True)
+
+
+def internal_rate(coefficients: Coefficients, weight: float = 1.0) -> Term:
+    """(cᵀq̇)²."""
+    return Term("internal_rate", coefficients, _weight(weight))
+
+
+def inputs(weight: Union[float, Sequence[float], np.ndarray] = 1.0) -> Term:
+    """uᵀWu with W = weight·I (a number), diag(weight) (a vector) or a symmetric PSD matrix."""
+    return Term("inputs", None, 1.0, input_vector=weight)
+
+
+def terminal(term: Term) -> Term:
+    """The same function evaluated at tf only (no quadrature)."""
+    if not isinstance(term, Term):
+        raise TypeError("terminal() takes a Term")
+    return replace(term, terminal=True)
+
+
+def coefficient_vector(model: Model, coefficients: Coefficients, name: str = "coefficients") -> np.ndarray:
+    if isinstance(coefficients, Mapping):
+        c = np.zeros(model.nq)
+        for coord, val in coefficients.items():
+            if coord not in model.coordinate_names:
+                raise ValueError(f"{name}: unknown coordinate {coord!r}; the model has {model.coordinate_names}")
+            c[model.coordinate_names.index(coord)] += finite_number(val, f"{name}[{coord!r}]")
+        return c
+    return as_array(coefficients, (model.nq,), name)
+
+
+class InverseDynamicsProblem:
+    """Find u(t) on [t0, tf] so that y(q) follows ``trajectory`` with bounded internal motion.
+
+    ``objective``: a Term or a list of Terms (default: none given is an error). ``internal``: the
+    internal coordinate shown in results and plots (default: that of the first internal term).
+    """
+
+    def __init__(self, model: Model, trajectory: Trajectory, t0: float, tf: float,
+                 objective: Union[Term, Sequence[Term]], *, internal: Coefficients | None = None,
+                 internal_name: str = "internal") -> None:
+        if not isinstance(model, Model):
+            raise TypeError("model must be a umdms.Model")
+        if not isinstance(trajectory, Trajectory):
+            raise TypeError("trajectory must be a umdms.trajectory.Trajectory")
+        if model.n_outputs != model.n_inputs:
+            raise ValueError(f"model: inverse dynamics needs as many outputs as inputs, got {model.n_outputs} "
+                             f"outputs and {model.n_inputs} inputs")
+        if trajectory.n_outputs != model.n_outputs:
+            raise ValueError(f"trajectory has {trajectory.n_outputs} outputs, the model {model.n_outputs}")
+        self.t0, self.tf = finite_number(t0, "t0"), finite_number(tf, "tf")
+        if not self.t0 < self.tf:
+            raise ValueError(f"t0 must be < tf, got t0 = {self.t0}, tf = {self.tf}")
+        terms = [objective] if isinstance(objective, Term) else list(objective)
+        if not terms or not all(isinstance(t, Term) for t in terms):
+            raise TypeError("objective must be a Term or a non-empty list of Terms (umdms.problem.internal, ...)")
+        self.model, self.trajectory, self.terms = model, trajectory, terms
+        for t in terms:  # validate coefficients now, not inside the solver
+            if t.coefficients is not None:
+                coefficient_vector(model, t.coefficients)
+            else:
+                self._input_matrix(t.input_vector)
+        if internal is None:
+            first = next((t for t in terms if t.coefficients is not None), None)
+            internal = first.coefficients if first is not None else np.zeros(model.nq)
+        self.internal = coefficient_vector(model, internal, "internal")
+        self.internal_name = internal_name
+
+    def _input_matrix(self, w: Any) -> np.ndarray:
+        s = self.model.n_inputs
+        arr = np.asarray(w, dtype=float)
+        if arr.ndim == 0:
+            W = finite_number(float(arr), "inputs weight") * np.eye(s)
+        elif arr.ndim == 1:
+            W = np.diag(as_array(arr, (s,), "inputs weight"))
+        else:
+            W = as_array(arr, (s, s), "inputs weight")
+        if not np.allclose(W, W.T) or np.min(np.linalg.eigvalsh(W)) < -1e-12 * max(1.0, np.abs(W).max()):
+            raise ValueError("inputs weight must be symmetric positive semi-definite")
+        return W
+
+    def needs_equilibrium(self) -> bool:
+        return any(t.relative_to_equilibrium for t in self.terms)
+
+    def objective_terms(self, N: int, q_equilibrium: np.ndarray | None) -> list[tuple[np.ndarray, np.ndarray, float, bool]]:
+        """The (a (2r+s), b (N+1), weight, terminal) tuples of the C++ NLP."""
+        r, s = self.model.nq, self.model.n_inputs
+        out = []
+        for t in self.terms:
+            if t.kind == "inputs":
+                lam, vec = np.linalg.eigh(self._input_matrix(t.input_vector))
+                for l, e in zip(lam, vec.T):
+                    if l > 0:
+                        out.append((np.concatenate([np.zeros(2 * r), e]), np.zeros(N + 1), float(l), t.terminal))
+                continue
+            c = coefficient_vector(self.model, t.coefficients)
+            a = np.concatenate([c, np.zeros(r + s)]) if t.kind != "internal_rate" else np.concatenate(
+                [np.zeros(r), c, np.zeros(s)])
+            b = q_equilibrium @ c if t.relative_to_equilibrium else np.zeros(N + 1)
+            out.append((a, b, t.weight, t.terminal))
+        return out

@@ -1,0 +1,247 @@
+"""Direct multiple shooting inverse dynamics: the Ipopt driver around the C++ NLP (design.md §4–5)."""
+from __future__ import annotations
+
+import os
+import sys
+import time
+from typing import Any, Mapping, Optional
+
+import numpy as np
+
+from . import _core
+from ._checks import finite_number, positive_int
+from .problem import InverseDynamicsProblem
+from .solution import Solution
+
+__all__ = ["solve_dms", "default_threads", "RigidMotion", "rigid_motion"]
+
+# Options whose value would make the driver lie or crash: we give Ipopt no Hessian, and only MUMPS
+# is in the cyipopt-wheels build (ma97 segfaults, the others return -12).
+_FIXED_OPTIONS = {"hessian_approximation": "limited-memory", "linear_solver": "mumps"}
+# Defaults measured on the benchmark (N = 80, M = 5): MUMPS's permuting scaling and scaling took 97 % of
+# the solve (7.9 s of 8.2 s; 0.2 s without them, same iterates to the tolerance); AMD ordering halves
+# what is left; the least-squares estimate of the initial multipliers costs a factorization and saves
+# no iteration here. All can be overridden through ipopt_options.
+DEFAULT_IPOPT_OPTIONS = {"mumps_permuting_scaling": 0, "mumps_scaling": 0, "mumps_pivot_order": 0,
+                         "constr_mult_init_max": 0.0}
+
+
+def default_threads() -> int:
+    """The cores this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class RigidMotion:
+    """Equilibrium (rigid) motion at the node times: q, v, u, lam arrays with one row per node."""
+
+    def __init__(self, t: np.ndarray, q: np.ndarray, v: np.ndarray, u: np.ndarray, lam: np.ndarray) -> None:
+        self.t, self.q, self.v, self.u, self.lam = t, q, v, u, lam
+
+
+def rigid_motion(problem: InverseDynamicsProblem, t: np.ndarray) -> RigidMotion:
+    """Paper section 5: equilibrium (26) and its rate (30–32) at the times t. Raises ValueError when
+    the trajectory leaves the workspace."""
+    Y, Yd, _ = problem.trajectory.evaluate(t)
+    res = _core.rigid_motion(problem.model.core, t, Y, Yd, problem.model.q_ref, 1e-12, 100)
+    if not res.ok:
+        raise ValueError(f"trajectory: no equilibrium configuration {res.message}")
+    return RigidMotion(t, res.q, res.v, res.u, res.lam)
+
+
+def _check_options(ipopt_options: Optional[Mapping[str, Any]]) -> dict[str, Any]:
+    opts = dict(ipopt_options or {})
+    for key, value in opts.items():
+        if not isinstance(key, str):
+            raise TypeError("ipopt_options: keys must be option names (str)")
+        if key in _FIXED_OPTIONS and value != _FIXED_OPTIONS[key]:
+            raise ValueError(f"ipopt_options: {key}={value!r} is not available here; only "
+                             f"{key}={_FIXED_OPTIONS[key]!r} works with this driver and the Ipopt build")
+        if not isinstance(value, (str, int, float)) or isinstance(value, bool):
+            raise TypeError(f"ipopt_options[{key!r}] must be a str, int or float")
+    return opts
+
+
+def _warm_start_x(sol: Solution, t_nodes: np.ndarray, r: int, s: int) -> np.ndarray:
+    if not isinstance(sol, Solution):
+        raise TypeError("warm_start must be a umdms Solution")
+    if sol.q_nodes.shape[1] != r or sol.u_nodes.shape[1] != s:
+        raise ValueError("warm_start: the solution belongs to a model of another size")
+    cols = [np.column_stack([np.interp(t_nodes, sol.t_nodes, a[:, j]) for j in range(a.shape[1])])
+            for a in (sol.q_nodes, sol.v_nodes, sol.u_nodes)]
+    return np.hstack(cols).ravel()
+
+
+class _Driver:
+    """cyipopt callbacks; one C++ evaluation per new x (Ipopt asks for f, c, ∇f, ∇c at the same x)."""
+
+    def __init__(self, nlp: Any, progress: bool, internal: np.ndarray, N: int, nx: int, r: int) -> None:
+        self.nlp, self.progress = nlp, progress
+        self.rows, self.cols = nlp.jacobian_structure()
+        self._x: Optional[np.ndarray] = None
+        self._out: dict[str, Any] = {}
+        self.eval_time, self.evaluations, self.failures = 0.0, 0, 0
+        self.last_failure = ""
+        self.history: list[dict[str, float]] = []
+        self.iterates: list[np.ndarray] = []
+        self.t_start = time.perf_counter()
+        self.problem: Any = None
+        self._internal, self._N, self._nx, self._r = internal, N, nx, r
+
+    def _eval(self, x: np.ndarray) -> dict[str, Any]:
+        if self._x is None or not np.array_equal(x, self._x):
+            t0 = time.perf_counter()
+            self._out = self.nlp.evaluate(x, True)
+            self.eval_time += time.perf_counter() - t0
+            self.evaluations += 1
+            self._x = np.array(x, copy=True)
+            if not self._out["ok"]:
+                self.failures += 1
+                self.last_failure = self._out["message"]
+        if not self._out["ok"]:
+            from cyipopt.exceptions import CyIpoptEvaluationError
+            raise CyIpoptEvaluationError(self._out["message"])
+        return self._out
+
+    def objective(self, x):
+        return self._eval(x)["f"]
+
+    def gradient(self, x):
+        return self._eval(x)["grad"]
+
+    def constraints(self, x):
+        return self._eval(x)["c"]
+
+    def jacobian(self, x):
+        return self._eval(x)["jac"]
+
+    def jacobianstructure(self):
+        return self.rows, self.cols
+
+    def internal_at_nodes(self, x: np.ndarray) -> np.ndarray:
+        X = x.reshape(self._N + 1, self._nx)
+        return X[:, : self._r] @ self._internal
+
+    def intermediate(self, alg_mod, iter_count, obj_value, inf_pr, inf_du, mu, d_norm, regularization_size,
+                     alpha_du, alpha_pr, ls_trials):
+        elapsed = time.perf_counter() - self.t_start
+        self.history.append({"iteration": int(iter_count), "objective": float(obj_value), "inf_pr": float(inf_pr),
+                             "inf_du": float(inf_du), "time": elapsed})
+        if self.problem is not None:
+            try:
+                self.iterates.append(self.internal_at_nodes(np.asarray(self.problem.get_current_iterate()["x"])))
+            except Exception:  # an Ipopt build without the iterate query: keep the history only
+                pass
+        if self.progress:
+            if iter_count == 0:
+                print(f"{'iter':>4s}  {'objective':>14s}  {'constr viol':>11s}  {'dual inf':>9s}  {'time':>8s}",
+                      flush=True)
+            print(f"{iter_count:4d}  {obj_value:14.6e}  {inf_pr:11.2e}  {inf_du:9.2e}  {elapsed:7.3f}s", flush=True)
+        return True
+
+
+def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf: float = 0.8,
+              threads: Optional[int] = None, tol: float = 1e-6, max_iter: int = 100, initial_guess: str = "rigid",
+              warm_start: Optional[Solution] = None, progress: bool = True,
+              ipopt_options: Optional[Mapping[str, Any]] = None, newton_tol: float = 1e-10,
+              newton_max_iter: int = 25) -> Solution:
+    """Feedforward inputs by direct multiple shooting (paper sections 3–7).
+
+    N shooting intervals of M generalized-α steps (ρ∞), one evaluation per Ipopt iterate integrates
+    all intervals with their exact sensitivities in parallel on ``threads`` (default: all cores this
+    process may use). Ipopt runs with the limited-memory Hessian; ``tol`` is both its overall and its
+    constraint-violation tolerance. ``initial_guess``: "rigid" (the equilibrium motion, paper section 5)
+    or "rigid-zero-velocity"; ``warm_start``: a Solution whose nodes start the solve (interpolated if
+    its N differs). Returns a :class:`Solution`; a failed solve has ``success = False`` and says why.
+    """
+    if not isinstance(problem, InverseDynamicsProblem):
+        raise TypeError("problem must be a umdms.InverseDynamicsProblem")
+    N, M = positive_int(N, "N"), positive_int(M, "M")
+    rho = finite_number(rho_inf, "rho_inf")
+    if not 0.0 <= rho <= 1.0:
+        raise ValueError(f"rho_inf must lie in [0, 1], got {rho}")
+    threads = default_threads() if threads is None else positive_int(threads, "threads")
+    tol = finite_number(tol, "tol")
+    if tol <= 0:
+        raise ValueError(f"tol must be > 0, got {tol}")
+    max_iter = positive_int(max_iter, "max_iter", minimum=0)
+    if initial_guess not in ("rigid", "rigid-zero-velocity"):
+        raise ValueError(f"initial_guess must be 'rigid' or 'rigid-zero-velocity', got {initial_guess!r}")
+    newton_tol = finite_number(newton_tol, "newton_tol")
+    if newton_tol <= 0:
+        raise ValueError("newton_tol must be > 0")
+    newton_max_iter = positive_int(newton_max_iter, "newton_max_iter")
+    options = _check_options(ipopt_options)
+    import cyipopt
+
+    t_total = time.perf_counter()
+    model = problem.model
+    r, s, nx = model.nq, model.n_inputs, 2 * model.nq + model.n_inputs
+    t_nodes = problem.t0 + (problem.tf - problem.t0) * np.arange(N + 1) / N
+
+    t_guess = time.perf_counter()
+    rigid = rigid_motion(problem, t_nodes)
+    if warm_start is not None:
+        x0 = _warm_start_x(warm_start, t_nodes, r, s)
+    else:
+        v0 = rigid.v if initial_guess == "rigid" else np.zeros_like(rigid.v)
+        x0 = np.hstack([rigid.q, v0, rigid.u]).ravel()
+    t_guess = time.perf_counter() - t_guess
+
+    Y_nodes = problem.trajectory(t_nodes)
+    nlp = _core.ShootingNLP(model.core, N, M, problem.t0, problem.tf, rho, newton_tol, newton_max_iter, threads,
+                            True, Y_nodes, problem.objective_terms(N, rigid.q))
+    driver = _Driver(nlp, progress, problem.internal, N, nx, r)
+    zeros = np.zeros(nlp.n_constraints)
+    ip = cyipopt.Problem(n=nlp.n_variables, m=nlp.n_constraints, problem_obj=driver, cl=zeros, cu=zeros)
+    driver.problem = ip
+    settings = {"sb": "yes", "print_level": 0, "tol": tol, "constr_viol_tol": tol, "max_iter": max_iter,
+                **DEFAULT_IPOPT_OPTIONS, **_FIXED_OPTIONS, **options}
+    for key, value in settings.items():
+        ip.add_option(key, value)
+    if progress:
+        print(f"umdms DMS: N = {N}, M = {M}, h = {nlp.step:.4g} s, rho_inf = {rho}, threads = {threads}, "
+              f"{nlp.n_variables} variables, {nlp.n_constraints} constraints", flush=True)
+    driver.t_start = time.perf_counter()
+    f0 = nlp.objective(x0)[0]
+    x, info = ip.solve(x0)
+    status = int(info["status"])
+    msg = info["status_msg"]
+    message = msg.decode() if isinstance(msg, bytes) else str(msg)
+    if driver.failures:
+        message += f" ({driver.failures} evaluations failed in the integrator; last: {driver.last_failure})"
+    success = status in (0, 1)
+
+    t_dense = time.perf_counter()
+    dense = nlp.dense(np.asarray(x))
+    if not dense["ok"]:
+        success = False
+        message += f"; replaying the solution failed: {dense['message']}"
+    t = problem.t0 + nlp.step * np.arange(N * M + 1)
+    X = np.asarray(x).reshape(N + 1, nx)
+    u_dense = np.column_stack([np.interp(t, t_nodes, X[:, 2 * r + j]) for j in range(s)])
+    y = _core.outputs(model.core, dense["q"])
+    t_dense = time.perf_counter() - t_dense
+    total = time.perf_counter() - t_total
+    timings = {"total": total, "evaluation": driver.eval_time, "initial_guess": t_guess, "dense": t_dense,
+               "solver": max(0.0, total - driver.eval_time - t_guess - t_dense),
+               "evaluations": driver.evaluations}
+    iterations = int(driver.history[-1]["iteration"]) if driver.history else 0
+    iterates = np.array(driver.iterates) if driver.iterates else np.zeros((0, N + 1))
+    sol = Solution(model=model, method="dms", t_nodes=t_nodes, q_nodes=X[:, :r].copy(), v_nodes=X[:, r:2 * r].copy(),
+                   u_nodes=X[:, 2 * r:].copy(), t=t, q=dense["q"], v=dense["v"], u=u_dense, lam=dense["lam"], y=y,
+                   y_desired=problem.trajectory(t), y_desired_nodes=Y_nodes,
+                   internal_coefficients=problem.internal, internal_name=problem.internal_name, success=success,
+                   status=status, message=message, iterations=iterations, objective=float(info["obj_val"]),
+                   history=driver.history, internal_iterates=iterates, timings=timings,
+                   settings={"N": N, "M": M, "rho_inf": rho, "threads": threads, "tol": tol, "max_iter": max_iter,
+                             "initial_guess": "warm_start" if warm_start is not None else initial_guess,
+                             "newton_tol": newton_tol, "h": nlp.step, "t0": problem.t0, "tf": problem.tf,
+                             "initial_objective": float(f0), "ipopt_options": {k: v for k, v in settings.items()}})
+    if progress:
+        print(f"umdms DMS: {'success' if success else 'FAILED'} ({message}) after {iterations} iterations, "
+              f"{total:.3f} s", flush=True)
+    sys.stdout.flush()
+    return sol

@@ -1,0 +1,113 @@
+"""Results of an inverse dynamics solve: node and dense arrays, status, history, save/load."""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._io import atomic_write
+from .model import Model
+
+__all__ = ["Solution", "load"]
+
+_ARRAYS = ("t_nodes", "q_nodes", "v_nodes", "u_nodes", "t", "q", "v", "u", "lam", "y", "y_desired",
+           "y_desired_nodes", "internal_coefficients", "internal_iterates")
+_FORMAT = "umdms.solution/1"
+
+
+@dataclass
+class Solution:
+    """Feedforward inputs and the motion they produce.
+
+    Node arrays (N + 1 rows): ``t_nodes``, ``q_nodes`` (r), ``v_nodes`` (r), ``u_nodes`` (s),
+    ``y_desired_nodes`` (n_y). Dense arrays over every integration step (N M + 1 rows), recomputed
+    by integrating each interval from the optimal node values: ``t``, ``q``, ``v``, ``u`` (linear in
+    each interval, eq. 19), ``lam``, ``y``, ``y_desired``.
+
+    ``success``, ``status`` (Ipopt's code), ``message``; ``iterations``; ``history`` (one dict per
+    Ipopt iteration: iteration, objective, inf_pr, inf_du, time); ``internal_iterates``
+    (iterations + 1, N + 1), the internal coordinate at the nodes at each iterate (paper Fig. 7);
+    ``timings`` (total, evaluation, solver, initial_guess, dense, in s); ``settings``.
+    """
+
+    model: Model
+    method: str
+    t_nodes: np.ndarray
+    q_nodes: np.ndarray
+    v_nodes: np.ndarray
+    u_nodes: np.ndarray
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    u: np.ndarray
+    lam: np.ndarray
+    y: np.ndarray
+    y_desired: np.ndarray
+    y_desired_nodes: np.ndarray
+    internal_coefficients: np.ndarray
+    internal_name: str
+    success: bool
+    status: int
+    message: str
+    iterations: int
+    objective: float
+    history: list[dict[str, float]] = field(default_factory=list)
+    internal_iterates: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    timings: dict[str, float] = field(default_factory=dict)
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    # ------------------------------------------------------------------ derived quantities
+    @property
+    def internal(self) -> np.ndarray:
+        """The internal coordinate (e.g. β) at every step."""
+        return self.q @ self.internal_coefficients
+
+    @property
+    def internal_rate(self) -> np.ndarray:
+        return self.v @ self.internal_coefficients
+
+    def output_error(self) -> dict[str, Any]:
+        """|y − y_d|: ``dense`` (N M + 1, n_y) and ``nodes`` (N + 1, n_y) arrays, and their maxima."""
+        dense = np.abs(self.y - self.y_desired)
+        stride = int(self.settings.get("M", 1))
+        nodes = dense[::stride]
+        return {"dense": dense, "nodes": nodes, "dense_max": float(dense.max()), "nodes_max": float(nodes.max())}
+
+    def summary(self) -> dict[str, Any]:
+        err = self.output_error()
+        return {"method": self.method, "success": self.success, "status": self.status, "message": self.message,
+                "iterations": self.iterations, "objective": self.objective,
+                "max_abs_internal": float(np.max(np.abs(self.internal))),
+                "internal_name": self.internal_name,
+                "output_error_nodes_max": err["nodes_max"], "output_error_dense_max": err["dense_max"],
+                "timings": self.timings, "settings": self.settings}
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write one ``.npz`` (arrays plus JSON metadata, no pickle), atomically: a temporary file in
+        the same folder is renamed over ``path`` only once it is complete."""
+        path = Path(path)
+        meta = {"format": _FORMAT, "model": self.model.spec(), "method": self.method,
+                "internal_name": self.internal_name, "success": self.success, "status": self.status,
+                "message": self.message, "iterations": self.iterations, "objective": self.objective,
+                "history": self.history, "timings": self.timings, "settings": self.settings}
+        arrays = {name: np.asarray(getattr(self, name)) for name in _ARRAYS}
+        atomic_write(path, lambda fh: np.savez(fh, metadata=np.array(json.dumps(meta)), **arrays))
+        return path
+
+
+def load(path: str | os.PathLike) -> Solution:
+    """Read a solution written by :meth:`Solution.save`."""
+    with np.load(path, allow_pickle=False) as z:
+        if "metadata" not in z.files:
+            raise ValueError(f"{path}: not a umdms solution file (no metadata)")
+        meta = json.loads(str(z["metadata"]))
+        if meta.get("format") != _FORMAT:
+            raise ValueError(f"{path}: unknown format {meta.get('format')!r}")
+        arrays = {name: z[name] for name in _ARRAYS}
+    kw = {f.name: meta[f.name] for f in fields(Solution) if f.name in meta and f.name != "model"}
+    return Solution(model=Model.from_spec(meta["model"]), **kw, **arrays)

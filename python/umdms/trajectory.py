@@ -1,0 +1,161 @@
+"""Desired output trajectories y_d(t) with their first two time derivatives, vectorized over t.
+
+Every trajectory has ``n_outputs`` and ``evaluate(t) -> (y, y_dot, y_ddot)``: for an array t of shape
+(K,) each result has shape (K, n_outputs); for a scalar t, shape (n_outputs,).
+
+Building blocks: :class:`Constant` (outputs at rest), :class:`PathTrajectory` (a geometric path p(σ)
+traversed with a time law σ(t), e.g. :class:`CircularArc` with :class:`RestToRest`),
+:class:`Sampled` (a C² cubic spline through samples) and :class:`Stack` (outputs side by side).
+"""
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+
+from ._checks import as_array, finite_number
+
+__all__ = ["Trajectory", "Constant", "RestToRest", "CircularArc", "PathTrajectory", "Sampled", "Stack"]
+
+
+class Trajectory:
+    """Base class: subclasses implement ``_evaluate(t (K,)) -> three (K, n_outputs) arrays``."""
+
+    n_outputs: int
+
+    def evaluate(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        scalar = np.ndim(t) == 0
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        if tt.ndim != 1 or not np.all(np.isfinite(tt)):
+            raise ValueError("t must be a finite scalar or 1-D array")
+        y, yd, ydd = self._evaluate(tt)
+        return (y[0], yd[0], ydd[0]) if scalar else (y, yd, ydd)
+
+    def __call__(self, t: Any) -> np.ndarray:
+        return self.evaluate(t)[0]
+
+    def _evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover
+        raise NotImplementedError
+
+
+class Constant(Trajectory):
+    """Outputs held at ``value`` (rest)."""
+
+    def __init__(self, value: Sequence[float]) -> None:
+        v = np.atleast_1d(np.asarray(value, dtype=float))
+        self.value = as_array(v, (v.size,), "value")
+        self.n_outputs = self.value.size
+
+    def _evaluate(self, t):
+        z = np.zeros((t.size, self.n_outputs))
+        return z + self.value, z, z.copy()
+
+
+class RestToRest:
+    """Time law σ(t) = s(τ), τ = clip((t − t1)/(t2 − t1), 0, 1), s = 35τ⁴ − 84τ⁵ + 70τ⁶ − 20τ⁷: from rest
+    to rest with zero velocity, acceleration and jerk at both ends (the benchmark's degree-7 law)."""
+
+    def __init__(self, t1: float, t2: float) -> None:
+        self.t1, self.t2 = finite_number(t1, "t1"), finite_number(t2, "t2")
+        if not self.t2 > self.t1:
+            raise ValueError(f"t1 < t2 required, got t1 = {self.t1}, t2 = {self.t2}")
+
+    def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        T = self.t2 - self.t1
+        tau = np.clip((t - self.t1) / T, 0.0, 1.0)
+        inside = (t > self.t1) & (t < self.t2)
+        s = tau**4 * (35 - 84 * tau + 70 * tau**2 - 20 * tau**3)
+        ds = 140 * tau**3 * (1 - tau) ** 3 / T
+        dds = 420 * tau**2 * (1 - tau) ** 2 * (1 - 2 * tau) / T**2
+        return s, np.where(inside, ds, 0.0), np.where(inside, dds, 0.0)
+
+
+class CircularArc:
+    """Planar path p(σ) = centre + radius (cos φ, sin φ), φ = φ0 + (φ1 − φ0) σ, σ ∈ [0, 1]."""
+
+    n_outputs = 2
+
+    def __init__(self, centre: Sequence[float], radius: float, phi0: float, phi1: float) -> None:
+        self.centre = as_array(centre, (2,), "centre")
+        self.radius = finite_number(radius, "radius")
+        if self.radius <= 0:
+            raise ValueError(f"radius must be > 0, got {self.radius}")
+        self.phi0, self.phi1 = finite_number(phi0, "phi0"), finite_number(phi1, "phi1")
+
+    def __call__(self, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        dphi = self.phi1 - self.phi0
+        phi = self.phi0 + dphi * sigma
+        e = np.stack([np.cos(phi), np.sin(phi)], axis=1)
+        de = np.stack([-np.sin(phi), np.cos(phi)], axis=1)
+        return self.centre + self.radius * e, self.radius * dphi * de, -self.radius * dphi**2 * e
+
+
+class PathTrajectory(Trajectory):
+    """y_d(t) = p(σ(t)) for a path p (callable σ → p, p', p'' of shape (K, n)) and a time law σ(t)."""
+
+    def __init__(self, path: Any, time_law: Any) -> None:
+        self.path, self.time_law = path, time_law
+        self.n_outputs = int(path.n_outputs)
+
+    def _evaluate(self, t):
+        s, ds, dds = self.time_law(t)
+        p, dp, ddp = self.path(s)
+        return p, dp * ds[:, None], ddp * (ds**2)[:, None] + dp * dds[:, None]
+
+
+class Sampled(Trajectory):
+    """C² cubic spline through samples (t_k, y_k) with zero slope at both ends (a rest-to-rest
+    reading of tabulated data); constant outside [t_0, t_K]."""
+
+    def __init__(self, t: Sequence[float], y: Any) -> None:
+        tt = np.asarray(t, dtype=float)
+        if tt.ndim != 1 or tt.size < 2 or not np.all(np.isfinite(tt)) or np.any(np.diff(tt) <= 0):
+            raise ValueError("t must be a strictly increasing finite 1-D array of at least 2 times")
+        yy = np.asarray(y, dtype=float)
+        yy = yy[:, None] if yy.ndim == 1 else yy
+        if yy.ndim != 2 or yy.shape[0] != tt.size:
+            raise ValueError(f"y must have shape ({tt.size},) or ({tt.size}, n_outputs), got {np.shape(y)}")
+        yy = as_array(yy, yy.shape, "y")
+        self.t, self.y, self.n_outputs = tt, yy, yy.shape[1]
+        self._second = self._clamped_second_derivatives(tt, yy)
+
+    @staticmethod
+    def _clamped_second_derivatives(t: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Second derivatives at the knots of the spline with y'(t_0) = y'(t_K) = 0."""
+        K, h = t.size, np.diff(t)
+        A = np.zeros((K, K))
+        rhs = np.zeros_like(y)
+        A[0, 0], A[0, 1] = h[0] / 3, h[0] / 6
+        rhs[0] = (y[1] - y[0]) / h[0]
+        A[-1, -1], A[-1, -2] = h[-1] / 3, h[-1] / 6
+        rhs[-1] = -(y[-1] - y[-2]) / h[-1]
+        for i in range(1, K - 1):
+            A[i, i - 1], A[i, i], A[i, i + 1] = h[i - 1] / 6, (h[i - 1] + h[i]) / 3, h[i] / 6
+            rhs[i] = (y[i + 1] - y[i]) / h[i] - (y[i] - y[i - 1]) / h[i - 1]
+        return np.linalg.solve(A, rhs)
+
+    def _evaluate(self, t):
+        tc = np.clip(t, self.t[0], self.t[-1])
+        i = np.clip(np.searchsorted(self.t, tc, side="right") - 1, 0, self.t.size - 2)
+        h = (self.t[i + 1] - self.t[i])[:, None]
+        a, b = (self.t[i + 1][:, None] - tc[:, None]) / h, (tc[:, None] - self.t[i][:, None]) / h
+        y0, y1, m0, m1 = self.y[i], self.y[i + 1], self._second[i], self._second[i + 1]
+        y = a * y0 + b * y1 + ((a**3 - a) * m0 + (b**3 - b) * m1) * h**2 / 6
+        yd = (y1 - y0) / h + ((1 - 3 * a**2) * m0 + (3 * b**2 - 1) * m1) * h / 6
+        ydd = a * m0 + b * m1
+        outside = ((t < self.t[0]) | (t > self.t[-1]))[:, None]
+        return y, np.where(outside, 0.0, yd), np.where(outside, 0.0, ydd)
+
+
+class Stack(Trajectory):
+    """Outputs of several trajectories side by side, in order."""
+
+    def __init__(self, *parts: Trajectory) -> None:
+        if not parts or not all(isinstance(p, Trajectory) for p in parts):
+            raise TypeError("Stack takes one or more Trajectory objects")
+        self.parts = parts
+        self.n_outputs = sum(p.n_outputs for p in parts)
+
+    def _evaluate(self, t):
+        ev = [p._evaluate(t) for p in self.parts]
+        return tuple(np.concatenate([e[i] for e in ev], axis=1) for i in range(3))
