@@ -1,10 +1,14 @@
 #include "umdms/generalized_alpha.hpp"
 
+#include "format.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
 namespace umdms {
+
+using detail::sci;
 
 GeneralizedAlpha::GeneralizedAlpha(double rho) : rho_inf(rho) {
   if (!(rho >= 0.0 && rho <= 1.0)) throw std::invalid_argument("rho_inf must lie in [0, 1]");
@@ -137,7 +141,7 @@ ProjectionReport project(const Model& model, GeneralizedAlphaWorkspace& ws, Vec&
     evaluate(model, d, q, ws.zero_r, ws.zero_r, Vec::Zero(m), 0.0, kMass | kConstraints);
   }
   if (!(rep.residual <= opt.tol)) {
-    rep.message = "projection onto Phi = 0 did not converge: |Phi| = " + std::to_string(rep.residual);
+    rep.message = "projection onto Phi = 0 did not converge: |Phi| = " + sci(rep.residual);
     return rep;
   }
   if (!factorize_kkt(ws, r, m)) {

@@ -1,8 +1,12 @@
 #include "umdms/integrator.hpp"
 
+#include "format.hpp"
+
 #include <algorithm>
 
 namespace umdms {
+
+using detail::sci;
 
 Trajectory::Trajectory(const Model& model, int steps)
     : q(Mat::Zero(model.nq(), steps + 1)),
@@ -49,7 +53,7 @@ bool advance(const Model& model, IntegratorWorkspace& ws, const IntegrationSetti
     rep.failed_step = n;
     rep.residual = sr.residual;
     rep.message = "Newton did not converge in step " + std::to_string(n) + " (t = " + std::to_string(ws.state.t) +
-                  "): residual " + std::to_string(sr.residual) + " after " + std::to_string(sr.iterations) +
+                  "): residual " + sci(sr.residual) + " after " + std::to_string(sr.iterations) +
                   " iterations";
     return false;
   }

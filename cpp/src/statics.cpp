@@ -1,5 +1,7 @@
 #include "umdms/statics.hpp"
 
+#include "format.hpp"
+
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
@@ -8,6 +10,8 @@
 #include <cmath>
 
 namespace umdms {
+
+using detail::sci;
 namespace {
 
 double inf_norm(const Vec& x) { return x.size() ? x.lpNorm<Eigen::Infinity>() : 0.0; }
@@ -76,7 +80,7 @@ KinematicsResult solve_kinematics(const Model& model, ModelData& d, const Eigen:
   out.residual = inf_norm(res);
   out.converged = out.residual <= s.tol;
   if (!out.converged)
-    out.message = "kinematics did not converge: |(Phi, y - y_d)| = " + std::to_string(out.residual) +
+    out.message = "kinematics did not converge: |(Phi, y - y_d)| = " + sci(out.residual) +
                   " after " + std::to_string(out.iterations) +
                   " iterations (target out of reach, or a singular configuration)";
   return out;
@@ -161,7 +165,7 @@ EquilibriumResult solve_static_equilibrium(const Model& model, ModelData& d, con
   out.residual = res;
   out.converged = std::isfinite(res) && res <= s.tol;
   if (!out.converged && out.message.empty())
-    out.message = "static equilibrium did not converge: scaled residual " + std::to_string(res) + " after " +
+    out.message = "static equilibrium did not converge: scaled residual " + sci(res) + " after " +
                   std::to_string(out.iterations) + " iterations";
   return out;
 }
@@ -239,7 +243,7 @@ ZeroDynamics zero_dynamics(const Model& model, ModelData& d, const Eigen::Ref<co
   const Vec zr = Vec::Zero(r);
   evaluate(model, d, q, zr, zr, Vec::Zero(m), t, kForces | kConstraints | kOutputs);
   if (inf_norm(d.Phi) > rest_tol) {
-    z.message = "q violates the constraints: |Phi| = " + std::to_string(inf_norm(d.Phi));
+    z.message = "q violates the constraints: |Phi| = " + sci(inf_norm(d.Phi));
     return z;
   }
   Mat BA(r, m + nu);
@@ -247,7 +251,7 @@ ZeroDynamics zero_dynamics(const Model& model, ModelData& d, const Eigen::Ref<co
   const Vec lu = BA.completeOrthogonalDecomposition().solve(-d.g);
   const double rest_res = inf_norm(BA * lu + d.g);
   if (rest_res > rest_tol * (1.0 + inf_norm(d.g))) {
-    z.message = "q is not a rest configuration: no (lambda, u) balances g (residual " + std::to_string(rest_res) + ")";
+    z.message = "q is not a rest configuration: no (lambda, u) balances g (residual " + sci(rest_res) + ")";
     return z;
   }
   z.lambda = lu.head(m);

@@ -1,0 +1,216 @@
+"""Direct multiple shooting on the benchmark: solution quality, exact NLP derivatives, parallel = serial."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import umdms
+from helpers import central_jacobian, rel_error
+from umdms import _core
+from umdms.examples import cart_three_arms_problem
+from umdms.shooting import rigid_motion
+
+PROBLEM = cart_three_arms_problem()
+
+
+@pytest.fixture(scope="module")
+def solution():
+    return umdms.solve_dms(PROBLEM, N=80, M=5, rho_inf=0.8, threads=2, tol=1e-6, progress=False)
+
+
+def test_benchmark_solution(solution):
+    sol = solution
+    assert sol.success, sol.message
+    assert sol.status == 0
+    err = sol.output_error()
+    assert err["nodes_max"] <= 1e-10
+    assert err["dense_max"] <= 1e-4
+    beta, beta_dot = sol.internal, sol.internal_rate
+    peak = np.max(np.abs(beta))
+    assert peak > 0.05  # the arm really deflects
+    # The bounded solution: at both ends β and β̇ are small compared with the motion.
+    for value in (beta[0], beta[-1]):
+        assert abs(value) < 0.01 * peak
+    for value in (beta_dot[0], beta_dot[-1]):
+        assert abs(value) < 0.01 * np.max(np.abs(beta_dot))
+    # Constraint violation falls from the rigid initial guess to the tolerance.
+    viol = [h["inf_pr"] for h in sol.history]
+    assert viol[0] > 1e-2 and viol[-1] <= 1e-6
+    assert sol.iterations == len(sol.history) - 1
+    assert sol.internal_iterates.shape == (len(sol.history), 81)
+    assert np.all(sol.internal_iterates[0] == 0.0)  # the rigid guess: β = 0 at every node
+
+
+def test_the_bounded_solution_does_not_depend_on_the_objective(solution):
+    """Non-minimum phase (pole +28.3 rad/s over 2 s): tracking at the nodes leaves almost no freedom,
+    and the bounded inverse is what any objective selects. Minimizing ∫uᵀu instead of ∫β² must find
+    the same motion; ∫β² of it equals the optimum (a property of the task, not of the solver)."""
+    other_problem = umdms.InverseDynamicsProblem(PROBLEM.model, PROBLEM.trajectory, PROBLEM.t0, PROBLEM.tf,
+                                                 umdms.objective.inputs(1e-4), internal=PROBLEM.internal)
+    other = umdms.solve_dms(other_problem, N=80, M=5, threads=2, progress=False)
+    assert other.success, other.message
+    x_other = np.hstack([other.q_nodes, other.v_nodes, other.u_nodes]).ravel()
+    terms = PROBLEM.objective_terms(80, rigid_motion(PROBLEM, other.t_nodes).q)
+    nlp = _core.ShootingNLP(PROBLEM.model.core, 80, 5, 0.0, 2.0, 0.8, 1e-10, 25, 1, True,
+                            PROBLEM.trajectory(other.t_nodes), terms)
+    J_other = nlp.objective(x_other)[0]
+    assert solution.objective <= J_other * (1 + 1e-6)
+    assert J_other == pytest.approx(solution.objective, rel=1e-4)
+    assert np.max(np.abs(other.u_nodes - solution.u_nodes)) < 1e-3 * np.max(np.abs(solution.u_nodes))
+
+
+def small_nlp(threads=1):
+    N, M = 8, 3
+    t = np.linspace(PROBLEM.t0, PROBLEM.tf, N + 1)
+    rigid = rigid_motion(PROBLEM, t)
+    nlp = _core.ShootingNLP(PROBLEM.model.core, N, M, PROBLEM.t0, PROBLEM.tf, 0.8, 1e-13, 40, threads, True,
+                            PROBLEM.trajectory(t), PROBLEM.objective_terms(N, rigid.q))
+    x0 = np.hstack([rigid.q, rigid.v, rigid.u]).ravel()
+    return nlp, x0
+
+
+def test_nlp_jacobian_and_gradient_match_central_differences():
+    nlp, x0 = small_nlp()
+    rng = np.random.default_rng(11)
+    x = x0 + 1e-3 * rng.standard_normal(x0.size) * np.maximum(1.0, np.abs(x0))
+    out = nlp.evaluate(x, True)
+    assert out["ok"], out["message"]
+    rows, cols = nlp.jacobian_structure()
+    J = np.zeros((nlp.n_constraints, nlp.n_variables))
+    np.add.at(J, (rows, cols), out["jac"])
+    assert len(set(zip(rows.tolist(), cols.tolist()))) == rows.size  # no duplicate triplets
+    # Steps scaled to each variable: inputs are O(10) N, positions O(1) m.
+    scale = np.maximum(1.0, np.abs(x))
+    J_fd = central_jacobian(lambda xx: nlp.evaluate(xx * scale, False)["c"], x / scale, eps=1e-6) / scale
+    assert rel_error(J, J_fd) < 1e-6
+    col_err = np.linalg.norm(J - J_fd, axis=0) / np.maximum(np.linalg.norm(J_fd, axis=0), 1e-300)
+    assert np.max(col_err[np.linalg.norm(J_fd, axis=0) > 1e-8]) < 1e-5
+    g_fd = central_jacobian(lambda xx: np.array([nlp.objective(xx)[0]]), x, eps=1e-6)[0]
+    assert rel_error(out["grad"], g_fd) < 1e-6
+    # Entries outside the structure are zero in the finite differences too.
+    mask = np.ones_like(J, dtype=bool)
+    mask[rows, cols] = False
+    assert np.max(np.abs(J_fd[mask])) < 1e-7
+
+
+def test_parallel_evaluation_equals_serial():
+    nlp1, x0 = small_nlp(threads=1)
+    nlp2, _ = small_nlp(threads=2)
+    a, b = nlp1.evaluate(x0, True), nlp2.evaluate(x0, True)
+    for key in ("c", "jac", "grad"):
+        assert np.array_equal(a[key], b[key]), key
+    again = nlp2.evaluate(x0, True)
+    assert np.array_equal(again["jac"], b["jac"])
+
+
+def test_one_and_two_threads_give_the_same_iterates_and_solution(solution):
+    serial = umdms.solve_dms(PROBLEM, N=80, M=5, threads=1, progress=False)
+    assert serial.iterations == solution.iterations
+    hist_s = np.array([[h["objective"], h["inf_pr"], h["inf_du"]] for h in serial.history])
+    hist_p = np.array([[h["objective"], h["inf_pr"], h["inf_du"]] for h in solution.history])
+    assert np.max(np.abs(hist_s - hist_p)) <= 1e-12 * max(1.0, np.max(np.abs(hist_p)))
+    for name in ("q_nodes", "v_nodes", "u_nodes", "q", "u"):
+        assert np.max(np.abs(getattr(serial, name) - getattr(solution, name))) <= 1e-12, name
+
+
+def test_replayed_inputs_are_feedforward_inputs(solution):
+    """simulate() from the first node with the node inputs (piecewise linear) tracks y_d."""
+    sol = solution
+    res = umdms.simulate(sol.model, sol.q_nodes[0], sol.v_nodes[0], sol.t[0], sol.t[-1], sol.settings["h"],
+                         (sol.t_nodes, sol.u_nodes), rho_inf=0.8, consistency_tol=1e-6)
+    y = _core.outputs(sol.model.core, res.q)
+    assert np.max(np.abs(y - PROBLEM.trajectory(res.t))) <= 1e-4
+    assert np.max(np.abs(res.q - sol.q)) < 1e-4
+
+
+def test_more_shooting_intervals_shrink_the_dense_output_error(solution):
+    coarse = umdms.solve_dms(PROBLEM, N=40, M=5, threads=2, progress=False)
+    assert coarse.success
+    assert solution.output_error()["dense_max"] < 0.5 * coarse.output_error()["dense_max"]
+
+
+def test_warm_start_and_zero_velocity_guess_converge_to_the_same_solution(solution):
+    warm = umdms.solve_dms(PROBLEM, N=80, M=5, threads=2, warm_start=solution, progress=False)
+    assert warm.success and warm.iterations <= 1
+    zero_v = umdms.solve_dms(PROBLEM, N=80, M=5, threads=2, initial_guess="rigid-zero-velocity", progress=False)
+    assert zero_v.success
+    assert np.max(np.abs(zero_v.u_nodes - solution.u_nodes)) < 1e-3 * np.max(np.abs(solution.u_nodes))
+
+
+def test_save_load_round_trip(solution, tmp_path):
+    path = solution.save(tmp_path / "sol.npz")
+    back = umdms.load(path)
+    for name in ("t_nodes", "q_nodes", "v_nodes", "u_nodes", "t", "q", "v", "u", "lam", "y", "y_desired",
+                 "internal_iterates"):
+        assert np.array_equal(getattr(back, name), getattr(solution, name)), name
+    for name in ("success", "status", "message", "iterations", "objective", "history", "timings", "settings",
+                 "internal_name", "method"):
+        assert getattr(back, name) == getattr(solution, name), name
+    assert back.model.coordinate_names == solution.model.coordinate_names
+    assert list(tmp_path.iterdir()) == [path]  # no temporary file left behind
+    with pytest.raises(ValueError, match="not a umdms solution"):
+        np.savez(tmp_path / "other.npz", a=np.zeros(3))
+        umdms.load(tmp_path / "other.npz")
+
+
+def test_progress_prints_one_line_per_iteration(capsys):
+    sol = umdms.solve_dms(PROBLEM, N=20, M=5, threads=1, progress=True)
+    out = capsys.readouterr().out
+    lines = [l for l in out.splitlines() if l[:4].strip().isdigit()]
+    assert len(lines) == len(sol.history)
+    quiet = umdms.solve_dms(PROBLEM, N=20, M=5, threads=1, progress=False)
+    assert capsys.readouterr().out == "" and quiet.iterations == sol.iterations
+
+
+def test_a_failing_solve_reports_honestly():
+    sol = umdms.solve_dms(PROBLEM, N=40, M=5, threads=1, max_iter=1, progress=False)
+    assert not sol.success
+    assert sol.status == -1 and "Maximum number of iterations" in sol.message
+
+
+@pytest.mark.parametrize("kwargs, error, match", [
+    ({"N": 0}, ValueError, "N must be >= 1"),
+    ({"M": 0}, ValueError, "M must be >= 1"),
+    ({"N": 2.5}, TypeError, "N must be an integer"),
+    ({"rho_inf": 1.5}, ValueError, r"rho_inf must lie in \[0, 1\]"),
+    ({"threads": 0}, ValueError, "threads must be >= 1"),
+    ({"tol": -1.0}, ValueError, "tol must be > 0"),
+    ({"initial_guess": "random"}, ValueError, "initial_guess must be"),
+    ({"ipopt_options": {"linear_solver": "ma97"}}, ValueError, "linear_solver='ma97' is not available"),
+    ({"ipopt_options": {"hessian_approximation": "exact"}}, ValueError, "not available"),
+    ({"warm_start": "previous"}, TypeError, "warm_start must be a umdms Solution"),
+])
+def test_bad_arguments_raise_before_any_work(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        umdms.solve_dms(PROBLEM, progress=False, **kwargs)
+
+
+def test_bad_problems_raise():
+    model, traj = PROBLEM.model, PROBLEM.trajectory
+    with pytest.raises(ValueError, match="t0 must be < tf"):
+        umdms.InverseDynamicsProblem(model, traj, 1.0, 1.0, umdms.objective.internal({"theta8": 1.0}))
+    with pytest.raises(ValueError, match="unknown coordinate 'beta'"):
+        umdms.InverseDynamicsProblem(model, traj, 0.0, 2.0, umdms.objective.internal({"beta": 1.0}))
+    with pytest.raises(TypeError, match="objective must be a Term"):
+        umdms.InverseDynamicsProblem(model, traj, 0.0, 2.0, [])
+    with pytest.raises(ValueError, match="trajectory has 2 outputs"):
+        umdms.InverseDynamicsProblem(model, umdms.trajectory.Constant([0.0, 0.0]), 0.0, 2.0,
+                                     umdms.objective.internal({"theta8": 1.0}))
+
+
+def test_an_unreachable_task_fails_cleanly():
+    """The end effector is sent 3 m away (the arms reach 2 m): a clear error before any Ipopt work."""
+    far = umdms.trajectory.Stack(umdms.trajectory.Constant([0.0]),
+                                 umdms.trajectory.PathTrajectory(umdms.trajectory.CircularArc((1.0, 0.5), 3.0, np.pi, 0),
+                                                                 umdms.trajectory.RestToRest(0.2, 1.7)))
+    problem = umdms.InverseDynamicsProblem(PROBLEM.model, far, 0.0, 2.0, umdms.objective.internal({"theta8": 1.0}))
+    with pytest.raises(ValueError, match="no equilibrium configuration"):
+        umdms.solve_dms(problem, N=20, progress=False)
+
+
+def test_integrator_failures_inside_the_solve_are_reported():
+    """Newton in the intervals cannot converge (one iteration, impossible tolerance): the solve
+    ends with success = False and a message naming the interval and the step."""
+    sol = umdms.solve_dms(PROBLEM, N=20, M=5, threads=1, newton_max_iter=1, newton_tol=1e-15, progress=False)
+    assert not sol.success
+    assert "Newton did not converge" in sol.message and "interval" in sol.message
