@@ -22,3 +22,32 @@ def test_module_entry_point_rejects_an_unknown_example():
     proc = subprocess.run([sys.executable, "-m", "umdms", "check", "no-such-model"], capture_output=True, text=True)
     assert proc.returncode == 2
     assert "invalid choice" in proc.stderr
+
+
+def test_solve_writes_npz_json_and_plots(tmp_path, capsys):
+    import json
+
+    import umdms
+
+    out = tmp_path / "run"
+    assert main(["solve", "cart-three-arms", "--N", "40", "--M", "5", "--threads", "2", "--out", str(out),
+                 "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert "status: success" in text and "output error: nodes" in text and "max |beta|" in text
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["inputs.png", "output_error.png", "phase.png", "solution.npz", "summary.json", "summary.png"]
+    for png in out.glob("*.png"):
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    summary = json.loads((out / "summary.json").read_text())
+    sol = umdms.load(out / "solution.npz")
+    assert summary["iterations"] == sol.iterations and summary["success"] is True
+    assert summary["settings"]["N"] == 40
+
+
+def test_solve_rejects_bad_arguments(capsys):
+    import pytest
+
+    with pytest.raises(SystemExit) as info:
+        main(["solve", "cart-three-arms", "--N", "0", "--quiet"])
+    assert info.value.code == 2
+    assert "N must be >= 1" in capsys.readouterr().err

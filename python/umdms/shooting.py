@@ -145,7 +145,7 @@ class _Driver:
 def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf: float = 0.8,
               threads: Optional[int] = None, tol: float = 1e-6, max_iter: int = 100, initial_guess: str = "rigid",
               warm_start: Optional[Solution] = None, progress: bool = True,
-              ipopt_options: Optional[Mapping[str, Any]] = None, newton_tol: float = 1e-10,
+              ipopt_options: Optional[Mapping[str, Any]] = None, newton_tol: float = 1e-12,
               newton_max_iter: int = 25) -> Solution:
     """Feedforward inputs by direct multiple shooting (paper sections 3–7).
 
@@ -154,7 +154,9 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     process may use). Ipopt runs with the limited-memory Hessian; ``tol`` is both its overall and its
     constraint-violation tolerance. ``initial_guess``: "rigid" (the equilibrium motion, paper section 5)
     or "rigid-zero-velocity"; ``warm_start``: a Solution whose nodes start the solve (interpolated if
-    its N differs). Returns a :class:`Solution`; a failed solve has ``success = False`` and says why.
+    its N differs). ``newton_tol``: the integrator's Newton tolerance; the constraint values must be
+    smooth well below ``tol`` for Ipopt's steps to converge (1e-10 made N = 320 need 25 iterations
+    instead of 7). Returns a :class:`Solution`; a failed solve has ``success = False`` and says why.
     """
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")

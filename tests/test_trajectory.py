@@ -1,0 +1,68 @@
+"""Desired trajectories: derivatives against central differences, boundary conditions, samples."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from umdms import trajectory as tr
+from umdms.examples import cart_three_arms_trajectory
+
+T = np.linspace(-0.1, 2.1, 237)
+
+
+def check_derivatives(traj, t=T, eps=1e-6, tol=1e-6):
+    y, yd, ydd = traj.evaluate(t)
+    yd_fd = (traj(t + eps) - traj(t - eps)) / (2 * eps)
+    ydd_fd = (traj.evaluate(t + eps)[1] - traj.evaluate(t - eps)[1]) / (2 * eps)
+    assert np.max(np.abs(yd - yd_fd)) <= tol * max(1.0, np.max(np.abs(yd)))
+    assert np.max(np.abs(ydd - ydd_fd)) <= tol * max(1.0, np.max(np.abs(ydd)))
+    return y, yd, ydd
+
+
+def test_benchmark_path_derivatives_and_rest_to_rest_ends():
+    traj = cart_three_arms_trajectory()
+    y, yd, ydd = check_derivatives(traj)
+    assert traj.n_outputs == 3 and y.shape == (T.size, 3)
+    assert np.allclose(traj(0.0), [0.0, 0.5, 0.5]) and np.allclose(traj(2.0), [0.0, 1.5, 0.5])
+    assert np.allclose(traj(0.95), [0.0, 1.0, 1.0])  # over the top at mid-time (the law is symmetric)
+    for t in (0.0, 0.2, 1.7, 2.0):
+        _, v, a = traj.evaluate(t)
+        assert np.max(np.abs(v)) < 1e-12 and np.max(np.abs(a)) < 1e-12
+    radius = np.linalg.norm(y[:, 1:] - [1.0, 0.5], axis=1)
+    assert np.max(np.abs(radius - 0.5)) < 1e-12
+    assert np.all(y[:, 0] == 0.0)
+
+
+def test_sampled_spline_interpolates_is_c2_and_rests_at_the_ends():
+    t = np.linspace(0.0, 2.0, 21)
+    samples = np.column_stack([np.sin(2 * t), t**2])
+    traj = tr.Sampled(t, samples)
+    assert np.max(np.abs(traj(t) - samples)) < 1e-12
+    tt = np.linspace(0.01, 1.99, 301)
+    check_derivatives(traj, tt, tol=1e-5)
+    _, v0, _ = traj.evaluate(0.0)
+    assert np.max(np.abs(v0)) < 1e-12
+    # Between samples it follows a smooth function closely (O(h^4) for a cubic spline).
+    mid = np.linspace(0.3, 1.7, 50)
+    assert np.max(np.abs(traj(mid)[:, 0] - np.sin(2 * mid))) < 1e-3
+
+
+def test_constant_and_stack():
+    traj = tr.Stack(tr.Constant([1.0, 2.0]), tr.Constant(3.0))
+    y, yd, ydd = traj.evaluate(np.array([0.0, 1.0]))
+    assert np.array_equal(y, [[1, 2, 3], [1, 2, 3]]) and not yd.any() and not ydd.any()
+    assert traj.evaluate(0.5)[0].shape == (3,)
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: tr.RestToRest(1.0, 1.0), "t1 < t2"),
+    (lambda: tr.CircularArc((0, 0), -1.0, 0, 1), "radius must be > 0"),
+    (lambda: tr.Sampled([0.0, 0.0, 1.0], [1, 2, 3]), "strictly increasing"),
+    (lambda: tr.Sampled([0.0, 1.0], [1, 2, 3]), "y must have shape"),
+    (lambda: tr.Constant([np.nan]), "NaN"),
+])
+def test_bad_trajectories(make, match):
+    with pytest.raises(ValueError, match=match):
+        make()
+    with pytest.raises(ValueError, match="finite"):
+        tr.Constant([0.0]).evaluate(np.array([0.0, np.inf]))
