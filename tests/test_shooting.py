@@ -214,3 +214,21 @@ def test_integrator_failures_inside_the_solve_are_reported():
     sol = umdms.solve_dms(PROBLEM, N=20, M=5, threads=1, newton_max_iter=1, newton_tol=1e-15, progress=False)
     assert not sol.success
     assert "Newton did not converge" in sol.message and "interval" in sol.message
+
+
+def test_unknown_ipopt_option_is_rejected_by_name():
+    with pytest.raises(ValueError, match="Ipopt rejects no_such_option=3"):
+        umdms.solve_dms(PROBLEM, N=10, progress=False, ipopt_options={"no_such_option": 3})
+
+
+def test_ipopt_driver_surfaces_a_callback_exception():
+    """An exception inside a callback must not cross into C: the solve stops and says what happened."""
+    from umdms import _ipopt
+
+    def evaluate(x):
+        raise RuntimeError("boom")
+
+    rows, cols = np.array([0]), np.array([0])
+    status, x, f, message = _ipopt.solve(1, 1, rows, cols, evaluate, np.zeros(1), {"sb": "yes", "print_level": 0,
+                                                                                    "hessian_approximation": "limited-memory"})
+    assert status != 0 and "RuntimeError: boom" in message

@@ -8,7 +8,7 @@ from typing import Any, Mapping, Optional
 
 import numpy as np
 
-from . import _core
+from . import _core, _ipopt
 from ._checks import finite_number, positive_int
 from .problem import InverseDynamicsProblem
 from .solution import Solution
@@ -75,11 +75,11 @@ def _warm_start_x(sol: Solution, t_nodes: np.ndarray, r: int, s: int) -> np.ndar
 
 
 class _Driver:
-    """cyipopt callbacks; one C++ evaluation per new x (Ipopt asks for f, c, ∇f, ∇c at the same x)."""
+    """Ipopt callbacks: one C++ evaluation per new x (Ipopt asks for f, c, ∇f, ∇c at the same x), the
+    iteration history and the progress lines."""
 
     def __init__(self, nlp: Any, progress: bool, internal: np.ndarray, N: int, nx: int, r: int) -> None:
         self.nlp, self.progress = nlp, progress
-        self.rows, self.cols = nlp.jacobian_structure()
         self._x: Optional[np.ndarray] = None
         self._out: dict[str, Any] = {}
         self.eval_time, self.evaluations, self.failures = 0.0, 0, 0
@@ -87,10 +87,9 @@ class _Driver:
         self.history: list[dict[str, float]] = []
         self.iterates: list[np.ndarray] = []
         self.t_start = time.perf_counter()
-        self.problem: Any = None
         self._internal, self._N, self._nx, self._r = internal, N, nx, r
 
-    def _eval(self, x: np.ndarray) -> dict[str, Any]:
+    def evaluate(self, x: np.ndarray) -> dict[str, Any]:
         if self._x is None or not np.array_equal(x, self._x):
             t0 = time.perf_counter()
             self._out = self.nlp.evaluate(x, True)
@@ -100,45 +99,19 @@ class _Driver:
             if not self._out["ok"]:
                 self.failures += 1
                 self.last_failure = self._out["message"]
-        if not self._out["ok"]:
-            from cyipopt.exceptions import CyIpoptEvaluationError
-            raise CyIpoptEvaluationError(self._out["message"])
         return self._out
 
-    def objective(self, x):
-        return self._eval(x)["f"]
-
-    def gradient(self, x):
-        return self._eval(x)["grad"]
-
-    def constraints(self, x):
-        return self._eval(x)["c"]
-
-    def jacobian(self, x):
-        return self._eval(x)["jac"]
-
-    def jacobianstructure(self):
-        return self.rows, self.cols
-
-    def internal_at_nodes(self, x: np.ndarray) -> np.ndarray:
-        X = x.reshape(self._N + 1, self._nx)
-        return X[:, : self._r] @ self._internal
-
-    def intermediate(self, alg_mod, iter_count, obj_value, inf_pr, inf_du, mu, d_norm, regularization_size,
-                     alpha_du, alpha_pr, ls_trials):
+    def intermediate(self, iteration: int, objective: float, inf_pr: float, inf_du: float, x: np.ndarray) -> bool:
         elapsed = time.perf_counter() - self.t_start
-        self.history.append({"iteration": int(iter_count), "objective": float(obj_value), "inf_pr": float(inf_pr),
-                             "inf_du": float(inf_du), "time": elapsed})
-        if self.problem is not None:
-            try:
-                self.iterates.append(self.internal_at_nodes(np.asarray(self.problem.get_current_iterate()["x"])))
-            except Exception:  # an Ipopt build without the iterate query: keep the history only
-                pass
+        self.history.append({"iteration": iteration, "objective": objective, "inf_pr": inf_pr, "inf_du": inf_du,
+                             "time": elapsed})
+        X = x.reshape(self._N + 1, self._nx)
+        self.iterates.append(X[:, : self._r] @ self._internal)
         if self.progress:
-            if iter_count == 0:
+            if iteration == 0:
                 print(f"{'iter':>4s}  {'objective':>14s}  {'constr viol':>11s}  {'dual inf':>9s}  {'time':>8s}",
                       flush=True)
-            print(f"{iter_count:4d}  {obj_value:14.6e}  {inf_pr:11.2e}  {inf_du:9.2e}  {elapsed:7.3f}s", flush=True)
+            print(f"{iteration:4d}  {objective:14.6e}  {inf_pr:11.2e}  {inf_du:9.2e}  {elapsed:7.3f}s", flush=True)
         return True
 
 
@@ -176,7 +149,6 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
         raise ValueError("newton_tol must be > 0")
     newton_max_iter = positive_int(newton_max_iter, "newton_max_iter")
     options = _check_options(ipopt_options)
-    import cyipopt
 
     t_total = time.perf_counter()
     model = problem.model
@@ -196,22 +168,16 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     nlp = _core.ShootingNLP(model.core, N, M, problem.t0, problem.tf, rho, newton_tol, newton_max_iter, threads,
                             True, Y_nodes, problem.objective_terms(N, rigid.q))
     driver = _Driver(nlp, progress, problem.internal, N, nx, r)
-    zeros = np.zeros(nlp.n_constraints)
-    ip = cyipopt.Problem(n=nlp.n_variables, m=nlp.n_constraints, problem_obj=driver, cl=zeros, cu=zeros)
-    driver.problem = ip
     settings = {"sb": "yes", "print_level": 0, "tol": tol, "constr_viol_tol": tol, "max_iter": max_iter,
                 **DEFAULT_IPOPT_OPTIONS, **_FIXED_OPTIONS, **options}
-    for key, value in settings.items():
-        ip.add_option(key, value)
     if progress:
         print(f"umdms DMS: N = {N}, M = {M}, h = {nlp.step:.4g} s, rho_inf = {rho}, threads = {threads}, "
               f"{nlp.n_variables} variables, {nlp.n_constraints} constraints", flush=True)
     driver.t_start = time.perf_counter()
     f0 = nlp.objective(x0)[0]
-    x, info = ip.solve(x0)
-    status = int(info["status"])
-    msg = info["status_msg"]
-    message = msg.decode() if isinstance(msg, bytes) else str(msg)
+    rows, cols = nlp.jacobian_structure()
+    status, x, f_opt, message = _ipopt.solve(nlp.n_variables, nlp.n_constraints, rows, cols, driver.evaluate, x0,
+                                             settings, driver.intermediate)
     if driver.failures:
         message += f" ({driver.failures} evaluations failed in the integrator; last: {driver.last_failure})"
     success = status in (0, 1)
@@ -236,7 +202,7 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
                    u_nodes=X[:, 2 * r:].copy(), t=t, q=dense["q"], v=dense["v"], u=u_dense, lam=dense["lam"], y=y,
                    y_desired=problem.trajectory(t), y_desired_nodes=Y_nodes,
                    internal_coefficients=problem.internal, internal_name=problem.internal_name, success=success,
-                   status=status, message=message, iterations=iterations, objective=float(info["obj_val"]),
+                   status=status, message=message, iterations=iterations, objective=f_opt,
                    history=driver.history, internal_iterates=iterates, timings=timings,
                    settings={"N": N, "M": M, "rho_inf": rho, "threads": threads, "tol": tol, "max_iter": max_iter,
                              "initial_guess": "warm_start" if warm_start is not None else initial_guess,
