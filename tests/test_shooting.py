@@ -232,3 +232,23 @@ def test_ipopt_driver_surfaces_a_callback_exception():
     status, x, f, message = _ipopt.solve(1, 1, rows, cols, evaluate, np.zeros(1), {"sb": "yes", "print_level": 0,
                                                                                     "hessian_approximation": "limited-memory"})
     assert status != 0 and "RuntimeError: boom" in message
+
+
+def test_concurrent_calls_on_one_nlp_are_serialized_and_correct():
+    import threading
+
+    nlp, x0 = small_nlp(threads=2)
+    xs = [x0 + 1e-4 * k for k in range(6)]
+    serial = [nlp.evaluate(x, True)["jac"] for x in xs]
+    results = [None] * len(xs)
+
+    def worker(i):
+        results[i] = nlp.evaluate(xs[i], True)["jac"]
+
+    threads = [threading.Thread(target=worker, args=(i,)) for i in range(len(xs))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for a, b in zip(serial, results):
+        assert np.array_equal(a, b)

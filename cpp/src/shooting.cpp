@@ -95,6 +95,7 @@ ShootingReport ShootingNLP::integrate_all(const Eigen::Ref<const Vec>& x, bool w
 
 ShootingReport ShootingNLP::evaluate(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> c, Eigen::Ref<Vec> jac,
                                      double& f, Eigen::Ref<Vec> grad, bool with_jacobian) {
+  std::lock_guard<std::mutex> lock(busy_);
   // The OpenMP schedule is set per call: dynamic balances intervals whose Newton work differs.
 #ifdef _OPENMP
   omp_set_schedule(set_.dynamic_schedule ? omp_sched_dynamic : omp_sched_static, set_.dynamic_schedule ? 1 : 0);
@@ -156,6 +157,7 @@ double ShootingNLP::objective(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> gr
 }
 
 ShootingReport ShootingNLP::dense(const Eigen::Ref<const Vec>& x, Trajectory& traj) {
+  std::lock_guard<std::mutex> lock(busy_);
   const int N = set_.N, M = set_.M;
   std::vector<Trajectory> steps;
   steps.reserve(N);

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -64,6 +65,7 @@ class ShootingNLP {
 
   // At x (n): constraints c (n_c), Jacobian values jac (nnz, when with_jacobian), objective f and its
   // gradient grad (n). The N interval integrations run in parallel, each in its own workspace.
+  // Calls on one object from several threads are serialized (the workspaces are the object's).
   ShootingReport evaluate(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> c, Eigen::Ref<Vec> jac, double& f,
                           Eigen::Ref<Vec> grad, bool with_jacobian);
 
@@ -92,6 +94,7 @@ class ShootingNLP {
   std::vector<Mat> jac_;
   std::vector<IntegrationReport> reports_;
   ModelData data_;  // for c_kin and the last node's c_tr
+  std::mutex busy_;
 };
 
 }  // namespace umdms
