@@ -70,7 +70,7 @@ void bind_integrator(py::module_& m) {
       .def_readonly("residual", &StepReport::residual);
 
   py::class_<Stepper>(m, "Stepper", "Generalized-alpha stepper holding one workspace (not shared between threads).")
-      .def(py::init<std::shared_ptr<Model>, double, double, double, int>(), "model"_a, "h"_a, "rho_inf"_a,
+      .def(py::init<std::shared_ptr<Model>, double, double, double, int>(), "model"_a.none(false), "h"_a, "rho_inf"_a,
            "tol"_a = 1e-10, "max_iter"_a = 25)
       .def(
           "start",
@@ -91,12 +91,18 @@ void bind_integrator(py::module_& m) {
       .def(
           "step",
           [](Stepper& st, StepState& s, const Eigen::Ref<const Vec>& u_next) {
+            const Index r = st.model->nq();
             bind::check_vector(u_next, st.model->n_inputs(), "u_next");
-            bind::check_vector(s.q, st.model->nq(), "state.q");
+            bind::check_vector(s.q, r, "state.q");
+            bind::check_vector(s.v, r, "state.v");
+            bind::check_vector(s.vdot, r, "state.vdot");
+            bind::check_vector(s.a, r, "state.a");
             bind::check_vector(s.lambda, st.model->n_constraints(), "state.lam");
+            bind::check_finite(s.t, "state.t");
             return step(*st.model, st.ws, st.set.scheme, st.set.h, u_next, st.set.newton, s, false);
           },
-          "state"_a, "u_next"_a, "Advance state by h in place with u(t + h) = u_next.");
+          "state"_a, "u_next"_a,
+          "Advance state by h in place with u(t + h) = u_next; on failure the state is left at the last Newton iterate.");
 
   m.def(
       "simulate",
@@ -119,7 +125,7 @@ void bind_integrator(py::module_& m) {
         }
         return py::make_tuple(trajectory_dict(traj), report_dict(rep));
       },
-      "model"_a, "q0"_a, "v0"_a, "t0"_a, "h"_a, "inputs"_a, "rho_inf"_a, "tol"_a, "max_iter"_a,
+      "model"_a.none(false), "q0"_a, "v0"_a, "t0"_a, "h"_a, "inputs"_a, "rho_inf"_a, "tol"_a, "max_iter"_a,
       "Integrate with inputs (n_steps + 1, s) at the step times; returns (trajectory dict, report dict).");
 
   m.def(
@@ -150,7 +156,7 @@ void bind_integrator(py::module_& m) {
         if (store_steps) out["steps"] = trajectory_dict(traj);
         return out;
       },
-      "model"_a, "q0"_a, "v0"_a, "u0"_a, "u1"_a, "t0"_a, "h"_a, "steps"_a, "rho_inf"_a, "tol"_a, "max_iter"_a,
+      "model"_a.none(false), "q0"_a, "v0"_a, "u0"_a, "u1"_a, "t0"_a, "h"_a, "steps"_a, "rho_inf"_a, "tol"_a, "max_iter"_a,
       "sensitivities"_a, "store_steps"_a,
       "Shooting interval map; jacobian (2r, 2r + 2s) = d(q_end, v_end)/d(q0, v0, u0, u1).");
 
@@ -160,6 +166,8 @@ void bind_integrator(py::module_& m) {
          int max_iter) {
         bind::check_vector(q, mo->nq(), "q");
         bind::check_vector(v, mo->nq(), "v");
+        if (!(tol > 0.0) || !std::isfinite(tol)) throw std::invalid_argument("tol must be a positive finite number");
+        if (max_iter < 1) throw std::invalid_argument("max_iter must be >= 1");
         Vec qq = q, vv = v;
         ProjectionReport rep;
         {
@@ -169,6 +177,6 @@ void bind_integrator(py::module_& m) {
         }
         return py::make_tuple(qq, vv, rep.converged, rep.message);
       },
-      "model"_a, "q"_a, "v"_a, "tol"_a = 1e-12, "max_iter"_a = 50,
+      "model"_a.none(false), "q"_a, "v"_a, "tol"_a = 1e-12, "max_iter"_a = 50,
       "Mass-orthogonal projection onto Phi = 0 and B v = 0: returns (q, v, converged, message).");
 }

@@ -26,7 +26,7 @@ void bind_shooting(py::module_& m) {
   py::class_<ShootingNLP>(m, "ShootingNLP", "Direct multiple shooting NLP (paper eq. 11-16); one workspace per interval.")
       .def(py::init([](std::shared_ptr<Model> model, int N, int M, double t0, double tf, double rho_inf, double tol,
                        int max_iter, int threads, bool dynamic_schedule, const Mat& y_d, const py::list& terms) {
-             if (!(tol > 0.0)) throw std::invalid_argument("tol must be > 0");
+             if (!(tol > 0.0) || !std::isfinite(tol)) throw std::invalid_argument("tol must be a positive finite number");
              if (max_iter < 1) throw std::invalid_argument("max_iter must be >= 1");
              if (!y_d.allFinite()) throw std::invalid_argument("y_d contains NaN or inf");
              ShootingSettings s;
@@ -45,7 +45,7 @@ void bind_shooting(py::module_& m) {
              }
              return std::make_unique<ShootingNLP>(model, s, y_d, std::move(obj));
            }),
-           "model"_a, "N"_a, "M"_a, "t0"_a, "tf"_a, "rho_inf"_a, "tol"_a, "max_iter"_a, "threads"_a,
+           "model"_a.none(false), "N"_a, "M"_a, "t0"_a, "tf"_a, "rho_inf"_a, "tol"_a, "max_iter"_a, "threads"_a,
            "dynamic_schedule"_a, "y_d"_a, "objective"_a,
            "y_d: (N+1, n_y) outputs at the nodes; objective: list of (a (2r+s), b (N+1), weight, terminal).")
       .def_property_readonly("n_variables", &ShootingNLP::n_variables)

@@ -41,7 +41,7 @@ bool factorize_kkt(GeneralizedAlphaWorkspace& ws, Index r, Index m) {
   ws.S.bottomLeftCorner(m, r) = ws.data.B;
   ws.S.bottomRightCorner(m, m).setZero();
   ws.lu.compute(ws.S);
-  return ws.lu.rcond() > 1e-14;
+  return ws.lu.rcond() > 1e-13;
 }
 
 }  // namespace
@@ -109,6 +109,7 @@ StepReport step(const Model& model, GeneralizedAlphaWorkspace& ws, const General
     ws.S.bottomRightCorner(m, m).setZero();
     ws.lu.compute(ws.S);
     ws.sol = ws.lu.solve(ws.rhs);
+    if (!ws.sol.allFinite()) return rep;  // singular iteration matrix: report, do not iterate on NaN
     s.q -= ws.sol.head(r);
     s.lambda -= ws.sol.tail(m) / bh2;  // the unknown is λ̃ = βh² λ
   }

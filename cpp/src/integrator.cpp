@@ -38,7 +38,12 @@ bool begin(const Model& model, IntegratorWorkspace& ws, double t0, const Eigen::
   ws.state.lambda.setZero();
   if (!start(model, ws.ga, ws.u, ws.state)) {
     rep.failed_step = 0;
-    rep.message = "consistent start failed: [M B^T; B 0] is singular at q0";
+    const ModelData& d = ws.ga.data;
+    rep.message = (d.M.allFinite() && d.g.allFinite() && d.B.allFinite())
+                      ? "consistent start failed: [M B^T; B 0] is singular at q0 (a free direction without "
+                        "mass, or redundant constraints)"
+                      : "consistent start failed: non-finite M, g or B at (q0, v0) (a translational spring of "
+                        "zero length?)";
     return false;
   }
   return true;
@@ -60,6 +65,14 @@ bool advance(const Model& model, IntegratorWorkspace& ws, const IntegrationSetti
   return true;
 }
 
+IntegrationReport singular_sensitivity(IntegrationReport& rep, int n) {
+  rep.failed_step = n;
+  rep.message = "sensitivities do not exist at step " + std::to_string(n) +
+                ": the iteration matrix is singular on the constraint manifold (redundant constraints, or a "
+                "free direction without mass or stiffness)";
+  return rep;
+}
+
 }  // namespace
 
 IntegrationReport shooting_interval(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set,
@@ -71,13 +84,13 @@ IntegrationReport shooting_interval(const Model& model, IntegratorWorkspace& ws,
   IntegrationReport rep;
   ws.u = u0;
   if (!begin(model, ws, t0, q0, v0, rep)) return rep;
-  if (jac) start_sensitivity(model, ws.ga, ws.state, ws.sens);
+  if (jac && !start_sensitivity(model, ws.ga, ws.state, ws.sens)) return singular_sensitivity(rep, 0);
   store(ws.state, traj, 0);
   for (int n = 1; n <= steps; ++n) {
     const double w1 = static_cast<double>(n) / steps, w0 = 1.0 - w1;  // eq. (19) at t_n
     ws.u = w0 * u0 + w1 * u1;
     if (!advance(model, ws, set, n, jac != nullptr, rep)) return rep;
-    if (jac) step_sensitivity(model, ws.ga, set.scheme, set.h, w0, w1, ws.sens);
+    if (jac && !step_sensitivity(model, ws.ga, set.scheme, set.h, w0, w1, ws.sens)) return singular_sensitivity(rep, n);
     store(ws.state, traj, n);
   }
   q_end = ws.state.q;

@@ -155,6 +155,9 @@ Model::Model(ModelDescription d) : d_(std::move(d)) {
     check_finite(p.offset, "offset", "point output", k);
   }
 
+  if (d_.n_constraints > nq)
+    throw std::invalid_argument("more constraint rows (" + std::to_string(d_.n_constraints) + ") than free coordinates (" +
+                                std::to_string(nq) + "): the constraints are redundant or contradictory");
   A_ = Mat::Zero(nq, d_.n_inputs);
   for (const auto& u : d_.force_inputs) A_(u.index, u.column) = 1.0;
   for (const auto& u : d_.torque_inputs) {

@@ -17,7 +17,7 @@ Sensitivity::Sensitivity(const Model& model)
   rhs_z = y = Mat::Zero(nz, np);
 }
 
-void start_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const StepState& s, Sensitivity& ds) {
+bool start_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const StepState& s, Sensitivity& ds) {
   const Index r = model.nq(), m = model.n_constraints(), nu = model.n_inputs();
   ModelData& d = ws.data;
   // ∂(B v̇0)/∂q: the constraint-rate kernel evaluated with v̇0 in the place of v.
@@ -39,9 +39,10 @@ void start_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const 
   ds.sol = ws.lu.solve(ds.rhs);  // the start matrix [M Bᵀ; B 0], factorized by start()
   ds.dvdot = ds.sol.topRows(r);
   ds.da = ds.dvdot;
+  return ds.dvdot.allFinite();
 }
 
-void step_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
+bool step_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
                       double w0, double w1, Sensitivity& ds) {
   const Index r = model.nq(), m = model.n_constraints(), nu = model.n_inputs();
   const ModelData& d = ws.data;  // M, C_t, B at the converged state of this step
@@ -52,10 +53,15 @@ void step_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const G
   ds.N.setZero();
   ds.N.bottomRows(r - m).setIdentity();
   ds.qr.householderQ().applyThisOnTheLeft(ds.N, ds.qr_work);
+  if (m > 0) {  // rank of B from the diagonal of R: redundant constraints leave a (near) zero
+    const auto R = ds.qr.matrixQR().topLeftCorner(m, m).diagonal().cwiseAbs();
+    if (!(R.minCoeff() > 1e-12 * R.maxCoeff())) return false;
+  }
 
   ds.NtK.noalias() = ds.N.transpose() * ws.S.topLeftCorner(r, r);  // K̂ from step()
   ds.Kz.noalias() = ds.NtK * ds.N;
   ds.lu_z.compute(ds.Kz);
+  if (r > m && !(ds.lu_z.rcond() > 1e-13)) return false;
   ds.NtM.noalias() = ds.N.transpose() * d.M;
   ds.NtC.noalias() = ds.N.transpose() * d.Ct;
   ds.NtA.noalias() = ds.N.transpose() * model.input_matrix();
@@ -76,6 +82,7 @@ void step_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const G
   ds.da = (ds.dq - ds.hist) / bh2;
   ds.dv = ds.dv0 + (p.gamma / (h * p.beta)) * ds.dq;
   ds.dvdot = ds.dvdot0 + ((1.0 - p.alpha_m) / ((1.0 - p.alpha_f) * bh2)) * ds.dq;
+  return ds.dq.allFinite() && ds.dv.allFinite();
 }
 
 }  // namespace umdms

@@ -186,6 +186,8 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
     @INTERMEDIATE
     @guarded
     def on_iteration(_alg, it, obj, inf_pr, inf_du, *_rest):
+        if any(not isinstance(e, ArithmeticError) for e in errors):
+            return False  # a callback raised (Ctrl-C, a bug): stop now, re-raise or report after the solve
         if intermediate is None:
             return True
         if not lib.GetIpoptCurrentIterate(handle[0], False, n, _ptr(x_buf), None, None, m, None, None):
@@ -205,7 +207,8 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
             if isinstance(value, str):
                 ok = lib.AddIpoptStrOption(prob, k, value.encode())
             elif isinstance(value, (int, np.integer)) and not isinstance(value, bool):
-                ok = lib.AddIpoptIntOption(prob, k, int(value))
+                # a whole number may be meant for a real-valued option (max_wall_time=60)
+                ok = lib.AddIpoptIntOption(prob, k, int(value)) or lib.AddIpoptNumOption(prob, k, float(value))
             else:
                 ok = lib.AddIpoptNumOption(prob, k, float(value))
             if not ok:

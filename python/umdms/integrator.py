@@ -92,7 +92,19 @@ def _steps(t0: float, tf: float, h: float) -> int:
     return n
 
 
+def check_constraint_rank(model: Model, q: np.ndarray, name: str = "q0") -> None:
+    """Redundant constraints make the index-3 iteration matrix singular: say so before integrating."""
+    if model.n_constraints == 0:
+        return
+    B = model.evaluate(q, what=("B",)).B
+    rank = int(np.linalg.matrix_rank(B))
+    if rank < model.n_constraints:
+        raise ValueError(f"{name}: the constraints are redundant there (rank B = {rank} < m = {model.n_constraints}); "
+                         "remove the duplicated rows (e.g. a hinge that repeats a fixed coordinate)")
+
+
 def _check_consistent(model: Model, q0: np.ndarray, v0: np.ndarray, tol: float) -> None:
+    check_constraint_rank(model, q0)
     ev = model.evaluate(q0, what=("Phi", "B"))
     phi = float(np.max(np.abs(ev.Phi))) if ev.Phi.size else 0.0
     bv = float(np.max(np.abs(ev.B @ v0))) if ev.Phi.size else 0.0
@@ -167,6 +179,7 @@ def interval_map(model: Model, q0: Any, v0: Any, u0: Any, u1: Any, t0: float, h:
     tolerance. (q0, v0) need not be consistent: the NLP moves them freely.
     """
     r, s = model.nq, model.n_inputs
+    check_constraint_rank(model, as_vector(q0, r, "q0"))
     out = _core.shooting_interval(model.core, as_vector(q0, r, "q0"), as_vector(v0, r, "v0"),
                                   as_vector(u0, s, "u0"), as_vector(u1, s, "u1"), finite_number(t0, "t0"),
                                   _positive(h, "h"), positive_int(M, "M"), _rho(rho_inf), _positive(tol, "tol"),

@@ -10,6 +10,7 @@ import numpy as np
 
 from . import _core, _ipopt
 from ._checks import finite_number, positive_int
+from .integrator import check_constraint_rank
 from .problem import InverseDynamicsProblem
 from .solution import Solution
 
@@ -59,7 +60,7 @@ def _check_options(ipopt_options: Optional[Mapping[str, Any]]) -> dict[str, Any]
         if key in _FIXED_OPTIONS and value != _FIXED_OPTIONS[key]:
             raise ValueError(f"ipopt_options: {key}={value!r} is not available here; only "
                              f"{key}={_FIXED_OPTIONS[key]!r} works with this driver and the Ipopt build")
-        if not isinstance(value, (str, int, float)) or isinstance(value, bool):
+        if not isinstance(value, (str, int, float, np.integer, np.floating)) or isinstance(value, (bool, np.bool_)):
             raise TypeError(f"ipopt_options[{key!r}] must be a str, int or float")
     return opts
 
@@ -163,6 +164,7 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
         v0 = rigid.v if initial_guess == "rigid" else np.zeros_like(rigid.v)
         x0 = np.hstack([rigid.q, v0, rigid.u]).ravel()
     t_guess = time.perf_counter() - t_guess
+    check_constraint_rank(model, x0[:r], "the initial guess")
 
     Y_nodes = problem.trajectory(t_nodes)
     nlp = _core.ShootingNLP(model.core, N, M, problem.t0, problem.tf, rho, newton_tol, newton_max_iter, threads,

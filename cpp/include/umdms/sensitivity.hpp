@@ -38,10 +38,13 @@ struct Sensitivity {
 
 // Derivative of start() at t0 (w0 = 1, w1 = 0): seeds dq = [I 0 0 0], dv = [0 I 0 0] and solves the
 // differentiated start system with its factorization. Call right after a successful start().
-void start_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const StepState& s, Sensitivity& ds);
+// Returns false if the result is not finite.
+bool start_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const StepState& s, Sensitivity& ds);
 
 // Derivative of one converged step(..., tangent_at_solution = true); w0, w1: input weights at t_{n+1}.
-void step_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
+// Returns false when B is rank deficient or Nᵀ K̂ N singular (redundant constraints, or a direction
+// without mass or stiffness): the derivative does not exist there.
+bool step_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
                       double w0, double w1, Sensitivity& ds);
 
 }  // namespace umdms

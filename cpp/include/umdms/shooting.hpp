@@ -72,8 +72,9 @@ class ShootingNLP {
   // Objective and gradient only (no integration).
   double objective(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> grad) const;
 
-  // Every step of every interval from the node values of x: traj sized for N·M steps (N M + 1 columns;
-  // the last column of an interval is the integrated end state, not the next node).
+  // Every step of every interval from the node values of x: traj gets N·M + 1 columns. At an interior
+  // join the column holds the next node's value (the start of the next interval), not the integrated end
+  // state of the previous one; the two differ by the continuity defect, zero at a converged solution.
   ShootingReport dense(const Eigen::Ref<const Vec>& x, Trajectory& traj);
 
  private:

@@ -1,0 +1,100 @@
+"""Ill-posed models and misuse of the low-level API end in clear errors, never in NaN, garbage or a crash."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import umdms
+from small_models import fixed_and_slider, hinge
+from umdms import _core, fixed
+from umdms.examples import cart_three_arms, cart_three_arms_initial_configuration, cart_three_arms_problem
+
+
+def test_a_massless_free_direction_is_reported_not_returned_as_nan():
+    model = fixed_and_slider()  # node S slides without mass: M is singular on the constraint manifold
+    q, v = umdms.project_state(model, model.q_ref, np.zeros(model.nq))
+    with pytest.raises(umdms.IntegrationError, match="singular"):
+        umdms.interval_map(model, q, v, np.zeros(0), np.zeros(0), 0.0, 0.01, 3)
+
+
+def test_redundant_constraints_are_named():
+    model = hinge()  # the second hinge repeats y_A = 0
+    with pytest.raises(ValueError, match="constraints are redundant"):
+        umdms.interval_map(model, model.q_ref, np.zeros(model.nq), np.zeros(0), np.zeros(0), 0.0, 0.01, 3)
+    with pytest.raises(ValueError, match="constraints are redundant"):
+        umdms.simulate(model, model.q_ref, np.zeros(model.nq), 0.0, 0.1, 0.01)
+
+
+def test_more_constraint_rows_than_coordinates_is_rejected_at_build():
+    b = umdms.ModelBuilder()
+    b.add_node("A", x=0.0, y=0.0)
+    b.add_node("G", x=fixed(0.0), y=fixed(0.0))
+    b.add_hinge("G", "A")
+    b.add_slider("A")
+    with pytest.raises(ValueError, match="more constraint rows"):
+        b.build()
+
+
+def test_a_spring_of_zero_length_is_named():
+    b = umdms.ModelBuilder()
+    b.add_node("G", x=fixed(0.0), y=fixed(0.0))
+    b.add_node("P", x=0.0, y=0.0)
+    b.add_point_mass("P", mass=1.0)
+    b.add_translational_spring("G", "P", stiffness=10.0, rest_length=0.0)
+    model = b.build()
+    with pytest.raises(umdms.IntegrationError, match="zero length"):
+        umdms.simulate(model, [0.0, 0.0], [0.0, 0.0], 0.0, 0.1, 0.01)
+
+
+@pytest.mark.parametrize("call", [
+    lambda: _core.simulate(None, np.zeros(1), np.zeros(1), 0.0, 0.1, np.zeros((2, 0)), 0.8, 1e-10, 10),
+    lambda: _core.shooting_interval(None, np.zeros(1), np.zeros(1), np.zeros(0), np.zeros(0), 0.0, 0.1, 1, 0.8,
+                                    1e-10, 10, True, False),
+    lambda: _core.Stepper(None, 0.1, 0.8),
+    lambda: _core.project_state(None, np.zeros(1), np.zeros(1)),
+    lambda: _core.evaluate(None, None, np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(0), 0.0, 1),
+])
+def test_none_as_model_raises_instead_of_crashing(call):
+    with pytest.raises(TypeError):
+        call()
+
+
+def test_stepper_checks_every_state_field():
+    model = cart_three_arms()
+    stepper = _core.Stepper(model.core, 0.01, 0.8)
+    s = stepper.start(cart_three_arms_initial_configuration(model), np.zeros(16), 0.0, np.zeros(3))
+    s.v = np.zeros(1)
+    with pytest.raises(ValueError, match="state.v must have length 16"):
+        stepper.step(s, np.zeros(3))
+
+
+def test_low_level_argument_checks():
+    model = cart_three_arms()
+    with pytest.raises(ValueError, match="tol must be a positive finite number"):
+        _core.ShootingNLP(model.core, 2, 1, 0.0, 1.0, 0.8, float("inf"), 10, 1, True, np.zeros((3, 3)), [])
+    with pytest.raises(ValueError, match="max_iter must be >= 1"):
+        _core.project_state(model.core, model.q_ref, np.zeros(16), 1e-12, 0)
+
+
+def test_whole_numbers_for_real_ipopt_options_are_accepted():
+    sol = umdms.solve_dms(cart_three_arms_problem(), N=20, M=5, threads=1, progress=False,
+                          ipopt_options={"max_wall_time": 60, "acceptable_tol": np.int64(1)})
+    assert sol.success
+
+
+def test_a_raising_callback_stops_ipopt_at_once():
+    from umdms import _ipopt
+
+    calls = []
+
+    def evaluate(x):
+        calls.append(1)
+        if len(calls) > 2:
+            raise RuntimeError("stop here")
+        return {"ok": True, "f": float(x @ x), "grad": 2 * x, "c": np.array([x[0] - 1.0]), "jac": np.array([1.0])}
+
+    status, x, f, message = _ipopt.solve(2, 1, np.array([0]), np.array([0]), evaluate, np.array([3.0, 2.0]),
+                                         {"sb": "yes", "print_level": 0, "hessian_approximation": "limited-memory"},
+                                         lambda *a: True)
+    assert status != 0 and "RuntimeError: stop here" in message
+    assert len(calls) <= 6
