@@ -29,7 +29,8 @@ add_library(umdms_core STATIC
   cpp/src/generalized_alpha.cpp
   cpp/src/sensitivity.cpp
   cpp/src/integrator.cpp
-  cpp/src/shooting.cpp)
+  cpp/src/shooting.cpp
+  cpp/src/transcription.cpp)
 target_include_directories(umdms_core PUBLIC cpp/include)
 target_link_libraries(umdms_core PUBLIC Eigen3::Eigen)
 set_target_properties(umdms_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -57,7 +58,8 @@ pybind11_add_module(_core
   cpp/bindings/bind_model.cpp
   cpp/bindings/bind_statics.cpp
   cpp/bindings/bind_integrator.cpp
-  cpp/bindings/bind_shooting.cpp)
+  cpp/bindings/bind_shooting.cpp
+  cpp/bindings/bind_transcription.cpp)
 target_link_libraries(_core PRIVATE umdms_core)
 install(TARGETS _core DESTINATION umdms)
 

@@ -7,6 +7,7 @@ void bind_model(py::module_& m);
 void bind_statics(py::module_& m);
 void bind_integrator(py::module_& m);
 void bind_shooting(py::module_& m);
+void bind_transcription(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "C++ core of umdms: planar multibody model in absolute coordinates and its solvers.";
@@ -14,4 +15,5 @@ PYBIND11_MODULE(_core, m) {
   bind_statics(m);
   bind_integrator(m);
   bind_shooting(m);
+  bind_transcription(m);
 }

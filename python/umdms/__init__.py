@@ -28,6 +28,7 @@ from . import trajectory
 from .problem import InverseDynamicsProblem
 from .shooting import solve_dms
 from .solution import Solution, load
+from .transcription import solve_dt
 from . import examples
 
 __version__ = "0.1.0"
@@ -37,5 +38,5 @@ __all__ = [
     "ZeroDynamics", "equilibrium_rate", "solve_kinematics", "static_equilibrium", "zero_dynamics",
     "zero_dynamics_poles", "IntegrationError", "IntervalMap", "SimulationResult", "generalized_alpha_parameters",
     "interval_map", "project_state", "simulate", "objective", "trajectory", "InverseDynamicsProblem",
-    "solve_dms", "Solution", "load", "__version__",
+    "solve_dms", "solve_dt", "Solution", "load", "__version__",
 ]

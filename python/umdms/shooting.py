@@ -116,6 +116,26 @@ class _Driver:
         return True
 
 
+def run_ipopt(nlp: Any, x0: np.ndarray, n_blocks: int, block: int, internal: np.ndarray, r: int, tol: float,
+              max_iter: int, options: Mapping[str, Any], progress: bool, banner: str
+              ) -> tuple[int, np.ndarray, float, str, "_Driver", dict[str, Any]]:
+    """Ipopt on an NLP object with evaluate(x, with_jacobian), jacobian_structure(), n_variables and
+    n_constraints; x is n_blocks blocks of `block` values starting with q (r). Returns (status, x,
+    objective, message, driver with history and timings, the options used)."""
+    driver = _Driver(nlp, progress, internal, n_blocks - 1, block, r)
+    settings = {"sb": "yes", "print_level": 0, "tol": tol, "constr_viol_tol": tol, "max_iter": max_iter,
+                **DEFAULT_IPOPT_OPTIONS, **_FIXED_OPTIONS, **options}
+    if progress:
+        print(banner, flush=True)
+    driver.t_start = time.perf_counter()
+    rows, cols = nlp.jacobian_structure()
+    status, x, f_opt, message = _ipopt.solve(nlp.n_variables, nlp.n_constraints, rows, cols, driver.evaluate, x0,
+                                             settings, driver.intermediate)
+    if driver.failures:
+        message += f" ({driver.failures} evaluations failed; last: {driver.last_failure})"
+    return status, x, f_opt, message, driver, settings
+
+
 def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf: float = 0.8,
               threads: Optional[int] = None, tol: float = 1e-6, max_iter: int = 100, initial_guess: str = "rigid",
               warm_start: Optional[Solution] = None, progress: bool = True,
@@ -169,19 +189,11 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     Y_nodes = problem.trajectory(t_nodes)
     nlp = _core.ShootingNLP(model.core, N, M, problem.t0, problem.tf, rho, newton_tol, newton_max_iter, threads,
                             True, Y_nodes, problem.objective_terms(N, rigid.q))
-    driver = _Driver(nlp, progress, problem.internal, N, nx, r)
-    settings = {"sb": "yes", "print_level": 0, "tol": tol, "constr_viol_tol": tol, "max_iter": max_iter,
-                **DEFAULT_IPOPT_OPTIONS, **_FIXED_OPTIONS, **options}
-    if progress:
-        print(f"umdms DMS: N = {N}, M = {M}, h = {nlp.step:.4g} s, rho_inf = {rho}, threads = {threads}, "
-              f"{nlp.n_variables} variables, {nlp.n_constraints} constraints", flush=True)
-    driver.t_start = time.perf_counter()
+    banner = (f"umdms DMS: N = {N}, M = {M}, h = {nlp.step:.4g} s, rho_inf = {rho}, threads = {threads}, "
+              f"{nlp.n_variables} variables, {nlp.n_constraints} constraints")
+    status, x, f_opt, message, driver, settings = run_ipopt(nlp, x0, N + 1, nx, problem.internal, r, tol, max_iter,
+                                                            options, progress, banner)
     f0 = nlp.objective(x0)[0]
-    rows, cols = nlp.jacobian_structure()
-    status, x, f_opt, message = _ipopt.solve(nlp.n_variables, nlp.n_constraints, rows, cols, driver.evaluate, x0,
-                                             settings, driver.intermediate)
-    if driver.failures:
-        message += f" ({driver.failures} evaluations failed in the integrator; last: {driver.last_failure})"
     success = status in (0, 1)
 
     t_dense = time.perf_counter()

@@ -1,0 +1,67 @@
+// Direct transcription (Bastos, Seifried & Brüls 2013; paper section 9): the generalized-α formulas
+// (23–25) and eqs. (1–3) at every time step are equality constraints of one sparse NLP.
+//
+// K steps of h = (tf − t0)/K. Variables per step n = 0 … K, in this order:
+//     z_n = (q_n, v_n, v̇_n, a_n, λ_n, u_n)            4r + m + s values
+// Constraints, step by step:
+//   n = 0:  Φ(q0) (m), B v0 (m), B v̇0 + (∂(B v)/∂q) v0 (m), βh² r0 (r), a0 − v̇0 (r), y(q0) − y_d(t0) (n_y)
+//   n ≥ 1:  q_n − q_{n−1} − h v_{n−1} − h²(½ − β) a_{n−1} − h²β a_n           (r)   (24)
+//           v_n − v_{n−1} − h(1 − γ) a_{n−1} − hγ a_n                          (r)   (23)
+//           (1 − α_m) a_n + α_m a_{n−1} − (1 − α_f) v̇_n − α_f v̇_{n−1}          (r)   (25)
+//           βh² r_n,  r = M v̇ + g + Bᵀλ − A u                                  (r)   (1)
+//           Φ(q_n) (m), y(q_n) − y_d(t_n) (n_y)                                        (2, 3)
+// The dynamic rows carry the factor βh² of the integrator's scaling, so all rows are lengths.
+// The objective is that of the shooting NLP (objective terms on (q, v, u)), integrated over the steps
+// by the trapezoidal rule. The Jacobian pattern of the model blocks is found once by evaluating the
+// model at random states (a structural zero stays zero at every state).
+#pragma once
+
+#include <memory>
+#include <mutex>
+#include <vector>
+
+#include "umdms/generalized_alpha.hpp"
+#include "umdms/shooting.hpp"
+
+namespace umdms {
+
+class TranscriptionNLP {
+ public:
+  // y_d: (K + 1) × n_y; objective terms with b of length K + 1.
+  TranscriptionNLP(std::shared_ptr<const Model> model, int K, double t0, double tf, double rho_inf, const Mat& y_d,
+                   std::vector<ObjectiveTerm> objective);
+
+  Index n_variables() const { return nz_ * (K_ + 1); }
+  Index n_constraints() const { return n_c_; }
+  Index n_nonzeros() const { return static_cast<Index>(rows_.size()); }
+  Index step_size() const { return nz_; }  // variables per step
+  const std::vector<int>& jacobian_rows() const { return rows_; }
+  const std::vector<int>& jacobian_cols() const { return cols_; }
+  double step() const { return h_; }
+
+  // Constraints c, Jacobian values jac (nnz, when with_jacobian), objective f and gradient at x.
+  void evaluate(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> c, Eigen::Ref<Vec> jac, double& f,
+                Eigen::Ref<Vec> grad, bool with_jacobian);
+  double objective(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> grad) const;
+
+ private:
+  struct Block {  // a model matrix block: its structural nonzeros (i, j)
+    std::vector<std::pair<int, int>> nz;
+  };
+  void find_patterns();
+  void build_structure();
+
+  std::shared_ptr<const Model> model_;
+  int K_;
+  double t0_, h_;
+  GeneralizedAlpha p_;
+  Mat y_d_;
+  std::vector<ObjectiveTerm> objective_;
+  Index r_, m_, s_, ny_, nz_, n_c_;
+  Block M_, Kt_, Ct_, B_, D_, A_, dBv_, acc_q_;  // patterns
+  std::vector<int> rows_, cols_;
+  ModelData data_, data2_;
+  std::mutex busy_;
+};
+
+}  // namespace umdms

@@ -1,0 +1,200 @@
+#include "umdms/transcription.hpp"
+
+#include <random>
+#include <stdexcept>
+
+namespace umdms {
+
+TranscriptionNLP::TranscriptionNLP(std::shared_ptr<const Model> model, int K, double t0, double tf, double rho_inf,
+                                   const Mat& y_d, std::vector<ObjectiveTerm> objective)
+    : model_(std::move(model)),
+      K_(K),
+      t0_(t0),
+      p_(rho_inf),
+      y_d_(y_d),
+      objective_(std::move(objective)),
+      r_(model_->nq()),
+      m_(model_->n_constraints()),
+      s_(model_->n_inputs()),
+      ny_(model_->n_outputs()),
+      nz_(4 * r_ + m_ + s_),
+      data_(*model_),
+      data2_(*model_) {
+  if (K < 1) throw std::invalid_argument("the number of steps must be >= 1");
+  if (!(tf > t0)) throw std::invalid_argument("t0 must be < tf");
+  if (y_d_.rows() != K + 1 || y_d_.cols() != ny_) throw std::invalid_argument("y_d must have shape (K + 1, n_outputs)");
+  for (const auto& t : objective_)
+    if (t.a.size() != 2 * r_ + s_ || t.b.size() != K + 1)
+      throw std::invalid_argument("objective term: a must have length 2r + s and b length K + 1");
+  h_ = (tf - t0) / K;
+  n_c_ = 3 * m_ + 2 * r_ + ny_ + K * (4 * r_ + m_ + ny_);
+  find_patterns();
+  build_structure();
+}
+
+void TranscriptionNLP::find_patterns() {
+  std::mt19937 gen(12345);
+  std::normal_distribution<double> nd;
+  Mat aM = Mat::Zero(r_, r_), aK = aM, aC = aM, aB = Mat::Zero(m_, r_), aD = Mat::Zero(ny_, r_), aV = aB, aH = aB;
+  for (int trial = 0; trial < 3; ++trial) {
+    Vec q(r_), v(r_), a(r_), l(m_);
+    for (auto* x : {&q, &v, &a}) for (Index i = 0; i < r_; ++i) (*x)[i] = nd(gen);
+    for (Index i = 0; i < m_; ++i) l[i] = nd(gen);
+    umdms::evaluate(*model_, data_, q, v, a, l, t0_, kAll);
+    aM += data_.M.cwiseAbs();
+    aK += data_.Kt.cwiseAbs();
+    aC += data_.Ct.cwiseAbs();
+    aB += data_.B.cwiseAbs();
+    aD += data_.D.cwiseAbs();
+    aV += data_.dBv_dq.cwiseAbs();
+    aH += data_.dHv_dq.cwiseAbs() + data_.dBv_dq.cwiseAbs();
+  }
+  auto pattern = [](const Mat& x, Block& b) {
+    for (Index j = 0; j < x.cols(); ++j)
+      for (Index i = 0; i < x.rows(); ++i)
+        if (x(i, j) != 0.0) b.nz.emplace_back(static_cast<int>(i), static_cast<int>(j));
+  };
+  pattern(aM, M_);
+  pattern(aK, Kt_);
+  pattern(aC, Ct_);
+  pattern(aB, B_);
+  pattern(aD, D_);
+  pattern(aV, dBv_);
+  pattern(aH, acc_q_);
+  pattern(model_->input_matrix(), A_);
+}
+
+void TranscriptionNLP::build_structure() {
+  // One pass of evaluate() with rows_ empty records the triplets: the values are later written by the
+  // same code in the same order, so structure and values cannot drift apart.
+  rows_.clear();
+  cols_.clear();
+  Vec x = Vec::Zero(n_variables()), c = Vec::Zero(n_c_), grad = Vec::Zero(n_variables()), none(0);
+  double f = 0.0;
+  evaluate(x, c, none, f, grad, false);
+}
+
+void TranscriptionNLP::evaluate(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> c, Eigen::Ref<Vec> jac, double& f,
+                                Eigen::Ref<Vec> grad, bool with_jacobian) {
+  std::lock_guard<std::mutex> lock(busy_);
+  const bool structure = rows_.empty();
+  Index p = 0;  // next Jacobian value
+  auto emit = [&](Index row, Index col, double value) {
+    if (structure) {
+      rows_.push_back(static_cast<int>(row));
+      cols_.push_back(static_cast<int>(col));
+    } else if (with_jacobian) {
+      jac[p++] = value;
+    }
+  };
+  auto block = [&](const Block& b, Index row0, Index col0, const Mat& values, double scale, bool transpose) {
+    for (const auto& ij : b.nz) {
+      const int i = transpose ? ij.second : ij.first, j = transpose ? ij.first : ij.second;
+      emit(row0 + i, col0 + j, scale * values(ij.first, ij.second));
+    }
+  };
+  auto diagonal = [&](Index row0, Index col0, double value) {
+    for (Index i = 0; i < r_; ++i) emit(row0 + i, col0 + i, value);
+  };
+  const Index oq = 0, ov = r_, ovd = 2 * r_, oa = 3 * r_, ol = 4 * r_, ou = 4 * r_ + m_;
+  const double bh2 = p_.beta * h_ * h_;
+  const Mat& A = model_->input_matrix();
+  auto z = [&](int n, Index off, Index len) { return x.segment(n * nz_ + off, len); };
+
+  f = objective(x, grad);
+
+  // n = 0
+  {
+    const Vec q0 = z(0, oq, r_), v0 = z(0, ov, r_), vd0 = z(0, ovd, r_);
+    umdms::evaluate(*model_, data2_, q0, vd0, z(0, oa, r_), z(0, ol, m_), t0_, kConstraintRate);  // ∂(B v̇0)/∂q
+    umdms::evaluate(*model_, data_, q0, v0, vd0, z(0, ol, m_), t0_, kAll);
+    c.segment(0, m_) = data_.Phi;
+    block(B_, 0, oq, data_.B, 1.0, false);
+    c.segment(m_, m_) = data_.B * v0;
+    block(dBv_, m_, oq, data_.dBv_dq, 1.0, false);
+    block(B_, m_, ov, data_.B, 1.0, false);
+    c.segment(2 * m_, m_) = data_.B * vd0 + data_.dBv_dq * v0;
+    const Mat acc_q = data2_.dBv_dq + data_.dHv_dq;
+    block(acc_q_, 2 * m_, oq, acc_q, 1.0, false);
+    block(dBv_, 2 * m_, ov, data_.dBv_dq, 2.0, false);
+    block(B_, 2 * m_, ovd, data_.B, 1.0, false);
+    const Index rd = 3 * m_;
+    c.segment(rd, r_) = bh2 * (data_.M * vd0 + data_.g + data_.B.transpose() * z(0, ol, m_) - A * z(0, ou, s_));
+    block(Kt_, rd, oq, data_.Kt, bh2, false);
+    block(Ct_, rd, ov, data_.Ct, bh2, false);
+    block(M_, rd, ovd, data_.M, bh2, false);
+    block(B_, rd, ol, data_.B, bh2, true);
+    block(A_, rd, ou, A, -bh2, false);
+    const Index ra = rd + r_;
+    c.segment(ra, r_) = z(0, oa, r_) - vd0;
+    diagonal(ra, oa, 1.0);
+    diagonal(ra, ovd, -1.0);
+    const Index ry = ra + r_;
+    c.segment(ry, ny_) = data_.y - y_d_.row(0).transpose();
+    block(D_, ry, oq, data_.D, 1.0, false);
+  }
+  const Index n0 = 3 * m_ + 2 * r_ + ny_;
+  for (int n = 1; n <= K_; ++n) {
+    const Index R = n0 + (n - 1) * (4 * r_ + m_ + ny_), cn = n * nz_, cp = (n - 1) * nz_;
+    c.segment(R, r_) = z(n, oq, r_) - z(n - 1, oq, r_) - h_ * z(n - 1, ov, r_) -
+                       (h_ * h_ * (0.5 - p_.beta)) * z(n - 1, oa, r_) - bh2 * z(n, oa, r_);
+    diagonal(R, cp + oq, -1.0);
+    diagonal(R, cp + ov, -h_);
+    diagonal(R, cp + oa, -h_ * h_ * (0.5 - p_.beta));
+    diagonal(R, cn + oq, 1.0);
+    diagonal(R, cn + oa, -bh2);
+    const Index Rv = R + r_;
+    c.segment(Rv, r_) = z(n, ov, r_) - z(n - 1, ov, r_) - (h_ * (1.0 - p_.gamma)) * z(n - 1, oa, r_) -
+                        (h_ * p_.gamma) * z(n, oa, r_);
+    diagonal(Rv, cp + ov, -1.0);
+    diagonal(Rv, cp + oa, -h_ * (1.0 - p_.gamma));
+    diagonal(Rv, cn + ov, 1.0);
+    diagonal(Rv, cn + oa, -h_ * p_.gamma);
+    const Index Ra = Rv + r_;
+    c.segment(Ra, r_) = (1.0 - p_.alpha_m) * z(n, oa, r_) + p_.alpha_m * z(n - 1, oa, r_) -
+                        (1.0 - p_.alpha_f) * z(n, ovd, r_) - p_.alpha_f * z(n - 1, ovd, r_);
+    diagonal(Ra, cp + ovd, -p_.alpha_f);
+    diagonal(Ra, cp + oa, p_.alpha_m);
+    diagonal(Ra, cn + ovd, -(1.0 - p_.alpha_f));
+    diagonal(Ra, cn + oa, 1.0 - p_.alpha_m);
+    const Index Rd = Ra + r_;
+    umdms::evaluate(*model_, data_, z(n, oq, r_), z(n, ov, r_), z(n, ovd, r_), z(n, ol, m_), t0_ + n * h_,
+             kMass | kForces | kTangent | kConstraints | kOutputs);
+    c.segment(Rd, r_) = bh2 * (data_.M * z(n, ovd, r_) + data_.g + data_.B.transpose() * z(n, ol, m_) -
+                               A * z(n, ou, s_));
+    block(Kt_, Rd, cn + oq, data_.Kt, bh2, false);
+    block(Ct_, Rd, cn + ov, data_.Ct, bh2, false);
+    block(M_, Rd, cn + ovd, data_.M, bh2, false);
+    block(B_, Rd, cn + ol, data_.B, bh2, true);
+    block(A_, Rd, cn + ou, A, -bh2, false);
+    const Index Rp = Rd + r_;
+    c.segment(Rp, m_) = data_.Phi;
+    block(B_, Rp, cn + oq, data_.B, 1.0, false);
+    const Index Ry = Rp + m_;
+    c.segment(Ry, ny_) = data_.y - y_d_.row(n).transpose();
+    block(D_, Ry, cn + oq, data_.D, 1.0, false);
+  }
+}
+
+double TranscriptionNLP::objective(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> grad) const {
+  grad.setZero();
+  double f = 0.0;
+  const Index ou = 4 * r_ + m_;
+  for (const auto& term : objective_) {
+    for (int n = 0; n <= K_; ++n) {
+      const double w = term.terminal ? (n == K_ ? 1.0 : 0.0) : (n == 0 || n == K_ ? 0.5 * h_ : h_);
+      if (w == 0.0) continue;
+      const Index o = n * nz_;
+      const double e = term.a.head(r_).dot(x.segment(o, r_)) + term.a.segment(r_, r_).dot(x.segment(o + r_, r_)) +
+                       term.a.tail(s_).dot(x.segment(o + ou, s_)) - term.b[n];
+      const double g = 2.0 * term.weight * w * e;
+      f += term.weight * w * e * e;
+      grad.segment(o, r_) += g * term.a.head(r_);
+      grad.segment(o + r_, r_) += g * term.a.segment(r_, r_);
+      grad.segment(o + ou, s_) += g * term.a.tail(s_);
+    }
+  }
+  return f;
+}
+
+}  // namespace umdms

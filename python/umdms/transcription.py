@@ -1,0 +1,89 @@
+"""Direct transcription (DT): the comparison method of paper section 9, on the same problem objects.
+
+Every generalized-α step is a block of equality constraints of one sparse NLP (layout in
+``cpp/include/umdms/transcription.hpp``): per step z_n = (q_n, v_n, v̇_n, a_n, λ_n, u_n). Same objective
+as DMS (trapezoidal over the steps instead of the nodes), exact sparse Jacobian from C++, Ipopt with the
+limited-memory Hessian, rigid-motion initial guess.
+"""
+from __future__ import annotations
+
+import time
+from typing import Any, Mapping, Optional
+
+import numpy as np
+
+from . import _core
+from ._checks import finite_number, positive_int
+from .integrator import check_constraint_rank
+from .problem import InverseDynamicsProblem
+from .shooting import _check_options, rigid_motion, run_ipopt
+from .solution import Solution
+
+__all__ = ["solve_dt"]
+
+
+def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8, tol: float = 1e-6,
+             max_iter: int = 200, initial_guess: str = "rigid", progress: bool = True,
+             ipopt_options: Optional[Mapping[str, Any]] = None) -> Solution:
+    """Feedforward inputs by direct transcription with N generalized-α steps (h = (tf − t0)/N).
+
+    Compare with :func:`umdms.solve_dms` on the same time grid: DT with N steps against DMS with N/M
+    intervals of M steps. Returns a :class:`Solution` (method "dt") whose node and dense arrays are the
+    step values; a failed solve has ``success = False`` and Ipopt's message.
+    """
+    if not isinstance(problem, InverseDynamicsProblem):
+        raise TypeError("problem must be a umdms.InverseDynamicsProblem")
+    N = positive_int(N, "N")
+    rho = finite_number(rho_inf, "rho_inf")
+    if not 0.0 <= rho <= 1.0:
+        raise ValueError(f"rho_inf must lie in [0, 1], got {rho}")
+    tol = finite_number(tol, "tol")
+    if tol <= 0:
+        raise ValueError(f"tol must be > 0, got {tol}")
+    max_iter = positive_int(max_iter, "max_iter", minimum=0)
+    if initial_guess not in ("rigid", "rigid-zero-velocity"):
+        raise ValueError(f"initial_guess must be 'rigid' or 'rigid-zero-velocity', got {initial_guess!r}")
+    options = _check_options(ipopt_options)
+
+    t_total = time.perf_counter()
+    model = problem.model
+    r, m, s = model.nq, model.n_constraints, model.n_inputs
+    t = problem.t0 + (problem.tf - problem.t0) * np.arange(N + 1) / N
+    h = (problem.tf - problem.t0) / N
+
+    t_guess = time.perf_counter()
+    rigid = rigid_motion(problem, t)
+    v = rigid.v if initial_guess == "rigid" else np.zeros_like(rigid.v)
+    vdot = np.gradient(v, h, axis=0) if N > 1 else np.zeros_like(v)
+    x0 = np.hstack([rigid.q, v, vdot, vdot, rigid.lam, rigid.u]).ravel()
+    t_guess = time.perf_counter() - t_guess
+    check_constraint_rank(model, rigid.q[0], "the initial guess")
+
+    Y = problem.trajectory(t)
+    nlp = _core.TranscriptionNLP(model.core, N, problem.t0, problem.tf, rho, Y, problem.objective_terms(N, rigid.q))
+    nz = nlp.step_size
+    banner = (f"umdms DT: N = {N} steps, h = {h:.4g} s, rho_inf = {rho}, {nlp.n_variables} variables, "
+              f"{nlp.n_constraints} constraints, {nlp.n_nonzeros} Jacobian entries")
+    status, x, f_opt, message, driver, settings = run_ipopt(nlp, x0, N + 1, nz, problem.internal, r, tol, max_iter,
+                                                            options, progress, banner)
+    success = status in (0, 1)
+    Z = np.asarray(x).reshape(N + 1, nz)
+    q, vv, lam, u = Z[:, :r], Z[:, r:2 * r], Z[:, 4 * r:4 * r + m], Z[:, 4 * r + m:]
+    y = _core.outputs(model.core, q)
+    total = time.perf_counter() - t_total
+    timings = {"total": total, "evaluation": driver.eval_time, "initial_guess": t_guess, "dense": 0.0,
+               "solver": max(0.0, total - driver.eval_time - t_guess), "evaluations": driver.evaluations}
+    iterations = int(driver.history[-1]["iteration"]) if driver.history else 0
+    iterates = np.array(driver.iterates) if driver.iterates else np.zeros((0, N + 1))
+    sol = Solution(model=model, method="dt", t_nodes=t, q_nodes=q.copy(), v_nodes=vv.copy(), u_nodes=u.copy(), t=t,
+                   q=q.copy(), v=vv.copy(), u=u.copy(), lam=lam.copy(), y=y, y_desired=Y, y_desired_nodes=Y,
+                   internal_coefficients=problem.internal, internal_name=problem.internal_name, success=success,
+                   status=status, message=message, iterations=iterations, objective=f_opt, history=driver.history,
+                   internal_iterates=iterates, timings=timings,
+                   settings={"N": N, "M": 1, "rho_inf": rho, "tol": tol, "max_iter": max_iter, "h": h,
+                             "initial_guess": initial_guess, "t0": problem.t0, "tf": problem.tf,
+                             "initial_objective": float(nlp.objective(x0)[0]), "ipopt_options": settings})
+    if progress:
+        print(f"umdms DT: {'success' if success else 'FAILED'} ({message}) after {iterations} iterations, "
+              f"{total:.3f} s", flush=True)
+    return sol

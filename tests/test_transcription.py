@@ -1,0 +1,61 @@
+"""Direct transcription: exact sparse derivatives, and agreement with direct multiple shooting."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import umdms
+from helpers import central_jacobian, rel_error
+from umdms import _core
+from umdms.examples import cart_three_arms_problem
+from umdms.shooting import rigid_motion
+
+PROBLEM = cart_three_arms_problem()
+
+
+def small_dt(N=6):
+    t = np.linspace(PROBLEM.t0, PROBLEM.tf, N + 1)
+    rigid = rigid_motion(PROBLEM, t)
+    nlp = _core.TranscriptionNLP(PROBLEM.model.core, N, PROBLEM.t0, PROBLEM.tf, 0.8, PROBLEM.trajectory(t),
+                                 PROBLEM.objective_terms(N, rigid.q))
+    vdot = np.gradient(rigid.v, t[1] - t[0], axis=0)
+    x0 = np.hstack([rigid.q, rigid.v, vdot, vdot, rigid.lam, rigid.u]).ravel()
+    return nlp, x0
+
+
+def test_dt_jacobian_and_gradient_match_central_differences():
+    nlp, x0 = small_dt()
+    x = x0 + 1e-3 * np.random.default_rng(5).standard_normal(x0.size)
+    out = nlp.evaluate(x, True)
+    rows, cols = nlp.jacobian_structure()
+    assert len(set(zip(rows.tolist(), cols.tolist()))) == rows.size
+    J = np.zeros((nlp.n_constraints, nlp.n_variables))
+    J[rows, cols] = out["jac"]
+    J_fd = central_jacobian(lambda xx: nlp.evaluate(xx, False)["c"], x, eps=1e-6)
+    assert rel_error(J, J_fd) < 1e-6
+    mask = np.ones_like(J, dtype=bool)
+    mask[rows, cols] = False
+    assert np.max(np.abs(J_fd[mask])) < 1e-7  # the discovered pattern misses no entry
+    g_fd = central_jacobian(lambda xx: np.array([nlp.objective(xx)[0]]), x, eps=1e-6)[0]
+    assert rel_error(out["grad"], g_fd) < 1e-6
+
+
+def test_dt_agrees_with_dms_on_the_same_time_grid():
+    """DT with 120 steps against DMS with N = 40, M = 3 (same h): the same bounded inverse."""
+    dt = umdms.solve_dt(PROBLEM, N=120, progress=False)
+    dms = umdms.solve_dms(PROBLEM, N=40, M=3, threads=2, progress=False)
+    assert dt.success, dt.message
+    assert dms.success, dms.message
+    assert np.allclose(dt.t, dms.t)
+    peak = np.max(np.abs(dms.internal))
+    assert np.max(np.abs(dt.internal - dms.internal)) <= 0.05 * peak
+    T1 = 1  # the torque of arm 1
+    assert np.max(np.abs(dt.u[:, T1] - dms.u[:, T1])) <= 0.05 * np.max(np.abs(dms.u[:, T1]))
+    assert dt.output_error()["dense_max"] < 1e-8  # DT enforces the outputs at every step
+
+
+@pytest.mark.parametrize("kwargs, match", [({"N": 0}, "N must be >= 1"), ({"rho_inf": 2.0}, "rho_inf"),
+                                           ({"tol": 0.0}, "tol must be > 0")])
+def test_dt_bad_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        umdms.solve_dt(PROBLEM, progress=False, **kwargs)
