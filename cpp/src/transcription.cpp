@@ -98,6 +98,7 @@ void TranscriptionNLP::evaluate(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> 
   };
   const Index oq = 0, ov = r_, ovd = 2 * r_, oa = 3 * r_, ol = 4 * r_, ou = 4 * r_ + m_;
   const double bh2 = p_.beta * h_ * h_;
+  const double ds = dyn_scale_;  // scale of the dynamic rows
   const Mat& A = model_->input_matrix();
   auto z = [&](int n, Index off, Index len) { return x.segment(n * nz_ + off, len); };
 
@@ -119,12 +120,12 @@ void TranscriptionNLP::evaluate(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> 
     block(dBv_, 2 * m_, ov, data_.dBv_dq, 2.0, false);
     block(B_, 2 * m_, ovd, data_.B, 1.0, false);
     const Index rd = 3 * m_;
-    c.segment(rd, r_) = bh2 * (data_.M * vd0 + data_.g + data_.B.transpose() * z(0, ol, m_) - A * z(0, ou, s_));
-    block(Kt_, rd, oq, data_.Kt, bh2, false);
-    block(Ct_, rd, ov, data_.Ct, bh2, false);
-    block(M_, rd, ovd, data_.M, bh2, false);
-    block(B_, rd, ol, data_.B, bh2, true);
-    block(A_, rd, ou, A, -bh2, false);
+    c.segment(rd, r_) = ds * (data_.M * vd0 + data_.g + data_.B.transpose() * z(0, ol, m_) - A * z(0, ou, s_));
+    block(Kt_, rd, oq, data_.Kt, ds, false);
+    block(Ct_, rd, ov, data_.Ct, ds, false);
+    block(M_, rd, ovd, data_.M, ds, false);
+    block(B_, rd, ol, data_.B, ds, true);
+    block(A_, rd, ou, A, -ds, false);
     const Index ra = rd + r_;
     c.segment(ra, r_) = z(0, oa, r_) - vd0;
     diagonal(ra, oa, 1.0);
@@ -160,13 +161,13 @@ void TranscriptionNLP::evaluate(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> 
     const Index Rd = Ra + r_;
     umdms::evaluate(*model_, data_, z(n, oq, r_), z(n, ov, r_), z(n, ovd, r_), z(n, ol, m_), t0_ + n * h_,
              kMass | kForces | kTangent | kConstraints | kOutputs);
-    c.segment(Rd, r_) = bh2 * (data_.M * z(n, ovd, r_) + data_.g + data_.B.transpose() * z(n, ol, m_) -
+    c.segment(Rd, r_) = ds * (data_.M * z(n, ovd, r_) + data_.g + data_.B.transpose() * z(n, ol, m_) -
                                A * z(n, ou, s_));
-    block(Kt_, Rd, cn + oq, data_.Kt, bh2, false);
-    block(Ct_, Rd, cn + ov, data_.Ct, bh2, false);
-    block(M_, Rd, cn + ovd, data_.M, bh2, false);
-    block(B_, Rd, cn + ol, data_.B, bh2, true);
-    block(A_, Rd, cn + ou, A, -bh2, false);
+    block(Kt_, Rd, cn + oq, data_.Kt, ds, false);
+    block(Ct_, Rd, cn + ov, data_.Ct, ds, false);
+    block(M_, Rd, cn + ovd, data_.M, ds, false);
+    block(B_, Rd, cn + ol, data_.B, ds, true);
+    block(A_, Rd, cn + ou, A, -ds, false);
     const Index Rp = Rd + r_;
     c.segment(Rp, m_) = data_.Phi;
     block(B_, Rp, cn + oq, data_.B, 1.0, false);

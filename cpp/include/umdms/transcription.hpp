@@ -4,13 +4,15 @@
 // K steps of h = (tf − t0)/K. Variables per step n = 0 … K, in this order:
 //     z_n = (q_n, v_n, v̇_n, a_n, λ_n, u_n)            4r + m + s values
 // Constraints, step by step:
-//   n = 0:  Φ(q0) (m), B v0 (m), B v̇0 + (∂(B v)/∂q) v0 (m), βh² r0 (r), a0 − v̇0 (r), y(q0) − y_d(t0) (n_y)
+//   n = 0:  Φ(q0) (m), B v0 (m), B v̇0 + (∂(B v)/∂q) v0 (m), r0 (r), a0 − v̇0 (r), y(q0) − y_d(t0) (n_y)
 //   n ≥ 1:  q_n − q_{n−1} − h v_{n−1} − h²(½ − β) a_{n−1} − h²β a_n           (r)   (24)
 //           v_n − v_{n−1} − h(1 − γ) a_{n−1} − hγ a_n                          (r)   (23)
 //           (1 − α_m) a_n + α_m a_{n−1} − (1 − α_f) v̇_n − α_f v̇_{n−1}          (r)   (25)
-//           βh² r_n,  r = M v̇ + g + Bᵀλ − A u                                  (r)   (1)
+//           r_n = M v̇ + g + Bᵀλ − A u                                          (r)   (1)
 //           Φ(q_n) (m), y(q_n) − y_d(t_n) (n_y)                                        (2, 3)
-// The dynamic rows carry the factor βh² of the integrator's scaling, so all rows are lengths.
+// The dynamic rows are forces, unscaled: with the integrator's factor βh² the rows differ by 1e5 in
+// scale and MUMPS (run without scaling, see umdms.shooting.DEFAULT_IPOPT_OPTIONS) needed 7 instead of
+// 5 iterations at 240 steps.
 // The objective is that of the shooting NLP (objective terms on (q, v, u)), integrated over the steps
 // by the trapezoidal rule. The Jacobian pattern of the model blocks is found once by evaluating the
 // model at random states (a structural zero stays zero at every state).
@@ -54,6 +56,7 @@ class TranscriptionNLP {
   std::shared_ptr<const Model> model_;
   int K_;
   double t0_, h_;
+  double dyn_scale_ = 1.0;  // factor of the dynamic rows (see the header comment)
   GeneralizedAlpha p_;
   Mat y_d_;
   std::vector<ObjectiveTerm> objective_;
