@@ -124,3 +124,74 @@ def solve_static_equilibrium(model: Model, y_d: ArrayLike, t: float, q_guess: Ar
 def equilibrium_rate(model: Model, q: ArrayLike, lam: ArrayLike, y_d_dot: ArrayLike, t: float
                      ) -> EquilibriumRate: ...
 def zero_dynamics(model: Model, q: ArrayLike, t: float = ..., rest_tol: float = ...) -> ZeroDynamics: ...
+
+class RigidMotion:
+    q: F64
+    v: F64
+    u: F64
+    lam: F64
+    ok: bool
+    failed_index: int
+    message: str
+
+def rigid_motion(model: Model, t: ArrayLike, Y: ArrayLike, Ydot: ArrayLike, q_guess: ArrayLike, tol: float = ...,
+                 max_iter: int = ...) -> RigidMotion: ...
+def outputs(model: Model, Q: ArrayLike) -> F64: ...
+
+class GeneralizedAlpha:
+    def __init__(self, rho_inf: float) -> None: ...
+    rho_inf: float
+    alpha_m: float
+    alpha_f: float
+    gamma: float
+    beta: float
+
+class StepState:
+    q: F64
+    v: F64
+    vdot: F64
+    a: F64
+    lam: F64
+    t: float
+
+class StepReport:
+    converged: bool
+    iterations: int
+    residual: float
+
+class Stepper:
+    def __init__(self, model: Model, h: float, rho_inf: float, tol: float = ..., max_iter: int = ...) -> None: ...
+    def start(self, q: ArrayLike, v: ArrayLike, t: float, u: ArrayLike) -> StepState: ...
+    def step(self, state: StepState, u_next: ArrayLike) -> StepReport: ...
+
+def simulate(model: Model, q0: ArrayLike, v0: ArrayLike, t0: float, h: float, inputs: ArrayLike, rho_inf: float,
+             tol: float, max_iter: int) -> tuple[dict[str, F64], dict[str, object]]: ...
+def shooting_interval(model: Model, q0: ArrayLike, v0: ArrayLike, u0: ArrayLike, u1: ArrayLike, t0: float, h: float,
+                      steps: int, rho_inf: float, tol: float, max_iter: int, sensitivities: bool,
+                      store_steps: bool) -> dict[str, object]: ...
+def project_state(model: Model, q: ArrayLike, v: ArrayLike, tol: float = ..., max_iter: int = ...
+                  ) -> tuple[F64, F64, bool, str]: ...
+
+class ShootingNLP:
+    def __init__(self, model: Model, N: int, M: int, t0: float, tf: float, rho_inf: float, tol: float, max_iter: int,
+                 threads: int, dynamic_schedule: bool, y_d: ArrayLike, objective: list) -> None: ...
+    n_variables: int
+    n_constraints: int
+    n_nonzeros: int
+    step: float
+    def jacobian_structure(self) -> tuple[NDArray[np.int32], NDArray[np.int32]]: ...
+    def evaluate(self, x: ArrayLike, with_jacobian: bool = ...) -> dict[str, object]: ...
+    def objective(self, x: ArrayLike) -> tuple[float, F64]: ...
+    def dense(self, x: ArrayLike) -> dict[str, object]: ...
+
+class TranscriptionNLP:
+    def __init__(self, model: Model, K: int, t0: float, tf: float, rho_inf: float, y_d: ArrayLike,
+                 objective: list) -> None: ...
+    n_variables: int
+    n_constraints: int
+    n_nonzeros: int
+    step: float
+    step_size: int
+    def jacobian_structure(self) -> tuple[NDArray[np.int32], NDArray[np.int32]]: ...
+    def evaluate(self, x: ArrayLike, with_jacobian: bool = ...) -> dict[str, object]: ...
+    def objective(self, x: ArrayLike) -> tuple[float, F64]: ...
