@@ -65,6 +65,21 @@ def _check_options(ipopt_options: Optional[Mapping[str, Any]]) -> dict[str, Any]
     return opts
 
 
+def check_solver_args(rho_inf: Any, tol: Any, max_iter: Any, initial_guess: Any,
+                      ipopt_options: Optional[Mapping[str, Any]]) -> tuple[float, float, int, dict[str, Any]]:
+    """The arguments solve_dms and solve_dt share, checked: (rho_inf, tol, max_iter, ipopt options)."""
+    rho = finite_number(rho_inf, "rho_inf")
+    if not 0.0 <= rho <= 1.0:
+        raise ValueError(f"rho_inf must lie in [0, 1], got {rho}")
+    tol = finite_number(tol, "tol")
+    if tol <= 0:
+        raise ValueError(f"tol must be > 0, got {tol}")
+    max_iter = positive_int(max_iter, "max_iter", minimum=0)
+    if initial_guess not in ("rigid", "rigid-zero-velocity"):
+        raise ValueError(f"initial_guess must be 'rigid' or 'rigid-zero-velocity', got {initial_guess!r}")
+    return rho, tol, max_iter, _check_options(ipopt_options)
+
+
 def _warm_start_x(sol: Solution, t_nodes: np.ndarray, r: int, s: int) -> np.ndarray:
     if not isinstance(sol, Solution):
         raise TypeError("warm_start must be a umdms Solution")
@@ -155,21 +170,12 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")
     N, M = positive_int(N, "N"), positive_int(M, "M")
-    rho = finite_number(rho_inf, "rho_inf")
-    if not 0.0 <= rho <= 1.0:
-        raise ValueError(f"rho_inf must lie in [0, 1], got {rho}")
+    rho, tol, max_iter, options = check_solver_args(rho_inf, tol, max_iter, initial_guess, ipopt_options)
     threads = default_threads() if threads is None else positive_int(threads, "threads")
-    tol = finite_number(tol, "tol")
-    if tol <= 0:
-        raise ValueError(f"tol must be > 0, got {tol}")
-    max_iter = positive_int(max_iter, "max_iter", minimum=0)
-    if initial_guess not in ("rigid", "rigid-zero-velocity"):
-        raise ValueError(f"initial_guess must be 'rigid' or 'rigid-zero-velocity', got {initial_guess!r}")
     newton_tol = finite_number(newton_tol, "newton_tol")
     if newton_tol <= 0:
         raise ValueError("newton_tol must be > 0")
     newton_max_iter = positive_int(newton_max_iter, "newton_max_iter")
-    options = _check_options(ipopt_options)
 
     t_total = time.perf_counter()
     model = problem.model

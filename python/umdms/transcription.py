@@ -13,10 +13,10 @@ from typing import Any, Mapping, Optional
 import numpy as np
 
 from . import _core
-from ._checks import finite_number, positive_int
+from ._checks import positive_int
 from .integrator import check_constraint_rank
 from .problem import InverseDynamicsProblem
-from .shooting import _check_options, rigid_motion, run_ipopt
+from .shooting import check_solver_args, rigid_motion, run_ipopt
 from .solution import Solution
 
 __all__ = ["solve_dt"]
@@ -34,16 +34,7 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")
     N = positive_int(N, "N")
-    rho = finite_number(rho_inf, "rho_inf")
-    if not 0.0 <= rho <= 1.0:
-        raise ValueError(f"rho_inf must lie in [0, 1], got {rho}")
-    tol = finite_number(tol, "tol")
-    if tol <= 0:
-        raise ValueError(f"tol must be > 0, got {tol}")
-    max_iter = positive_int(max_iter, "max_iter", minimum=0)
-    if initial_guess not in ("rigid", "rigid-zero-velocity"):
-        raise ValueError(f"initial_guess must be 'rigid' or 'rigid-zero-velocity', got {initial_guess!r}")
-    options = _check_options(ipopt_options)
+    rho, tol, max_iter, options = check_solver_args(rho_inf, tol, max_iter, initial_guess, ipopt_options)
 
     t_total = time.perf_counter()
     model = problem.model
