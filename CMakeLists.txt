@@ -59,7 +59,8 @@ pybind11_add_module(_core
   cpp/bindings/bind_statics.cpp
   cpp/bindings/bind_integrator.cpp
   cpp/bindings/bind_shooting.cpp
-  cpp/bindings/bind_transcription.cpp)
+  cpp/bindings/bind_transcription.cpp
+  cpp/bindings/bind_sparse.cpp)
 target_link_libraries(_core PRIVATE umdms_core)
 install(TARGETS _core DESTINATION umdms)
 

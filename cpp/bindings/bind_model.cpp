@@ -1,6 +1,7 @@
 // Model description, immutable model, workspace and evaluate().
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
 
 #include "checks.hpp"
 #include "umdms/model.hpp"
@@ -56,6 +57,9 @@ void bind_model(py::module_& m) {
       .def(py::init([](int d, int r) { return TorqueInput{d, r}; }), "driven"_a, "reaction"_a = -1);
   py::class_<CoordinateOutput>(m, "CoordinateOutput").def(py::init([](Coord c) { return CoordinateOutput{c}; }), "c"_a);
   py::class_<PointOutput>(m, "PointOutput").def(py::init([](Point p) { return PointOutput{p}; }), "p"_a);
+  py::class_<LinearOutput>(m, "LinearOutput")
+      .def(py::init([](std::vector<int> idx, std::vector<double> w) { return LinearOutput{idx, w}; }), "index"_a,
+           "weight"_a);
 
   py::class_<ModelDescription> desc(m, "ModelDescription", "Plain data that defines a model; rows in call order.");
   desc.def(py::init<int>(), "nq"_a)
@@ -75,7 +79,8 @@ void bind_model(py::module_& m) {
       .def("add", py::overload_cast<const ForceInput&>(&ModelDescription::add))
       .def("add", py::overload_cast<const TorqueInput&>(&ModelDescription::add))
       .def("add", py::overload_cast<const CoordinateOutput&>(&ModelDescription::add))
-      .def("add", py::overload_cast<const PointOutput&>(&ModelDescription::add));
+      .def("add", py::overload_cast<const PointOutput&>(&ModelDescription::add))
+      .def("add", py::overload_cast<const LinearOutput&>(&ModelDescription::add));
 
   py::class_<Model, std::shared_ptr<Model>>(m, "Model", "Immutable multibody model (validated on construction).")
       .def(py::init<ModelDescription>(), "description"_a)

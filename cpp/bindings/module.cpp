@@ -8,6 +8,7 @@ void bind_statics(py::module_& m);
 void bind_integrator(py::module_& m);
 void bind_shooting(py::module_& m);
 void bind_transcription(py::module_& m);
+void bind_sparse(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "C++ core of umdms: planar multibody model in absolute coordinates and its solvers.";
@@ -16,4 +17,5 @@ PYBIND11_MODULE(_core, m) {
   bind_integrator(m);
   bind_shooting(m);
   bind_transcription(m);
+  bind_sparse(m);
 }

@@ -239,6 +239,11 @@ void evaluate(const Model& model, ModelData& d, const Eigen::Ref<const Vec>& q,
       if (o.c.is_free()) d.D(o.row, o.c.index) = 1.0;
     }
     for (const auto& o : md.point_outputs) point_output(o.p, o.row, q, d);
+    for (const auto& o : md.linear_outputs)
+      for (std::size_t i = 0; i < o.index.size(); ++i) {
+        d.y[o.row] += o.weight[i] * q[o.index[i]];
+        d.D(o.row, o.index[i]) += o.weight[i];
+      }
   }
 }
 

@@ -46,6 +46,12 @@ void ModelDescription::add(const PointOutput& o) {
   n_outputs += 2;
 }
 
+void ModelDescription::add(const LinearOutput& o) {
+  linear_outputs.push_back(o);
+  linear_outputs.back().row = n_outputs;
+  n_outputs += 1;
+}
+
 namespace {
 
 [[noreturn]] void fail(const std::string& what, std::size_t k, const std::string& why) {
@@ -155,6 +161,17 @@ Model::Model(ModelDescription d) : d_(std::move(d)) {
     check_finite(p.offset, "offset", "point output", k);
   }
 
+  for (std::size_t k = 0; k < d_.linear_outputs.size(); ++k) {
+    const auto& o = d_.linear_outputs[k];
+    if (o.index.empty() || o.index.size() != o.weight.size())
+      fail("linear output", k, "needs as many weights as coordinates, at least one");
+    for (std::size_t i = 0; i < o.index.size(); ++i) {
+      check_index(o.index[i], nq, "linear output", k);
+      if (!std::isfinite(o.weight[i])) fail("linear output", k, "weights must be finite");
+      for (std::size_t j = 0; j < i; ++j)
+        if (o.index[j] == o.index[i]) fail("linear output", k, "coordinate index " + std::to_string(o.index[i]) + " used twice");
+    }
+  }
   if (d_.n_constraints > nq)
     throw std::invalid_argument("more constraint rows (" + std::to_string(d_.n_constraints) + ") than free coordinates (" +
                                 std::to_string(nq) + "): the constraints are redundant or contradictory");

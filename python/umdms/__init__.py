@@ -29,6 +29,7 @@ from .problem import InverseDynamicsProblem
 from .shooting import solve_dms
 from .solution import Solution, load
 from .transcription import solve_dt
+from .stable_inversion import solve_stable_inversion
 from . import examples
 
 __version__ = "0.1.0"
@@ -38,5 +39,5 @@ __all__ = [
     "ZeroDynamics", "equilibrium_rate", "solve_kinematics", "static_equilibrium", "zero_dynamics",
     "zero_dynamics_poles", "IntegrationError", "IntervalMap", "SimulationResult", "generalized_alpha_parameters",
     "interval_map", "project_state", "simulate", "objective", "trajectory", "InverseDynamicsProblem",
-    "solve_dms", "solve_dt", "Solution", "load", "__version__",
+    "solve_dms", "solve_dt", "solve_stable_inversion", "Solution", "load", "__version__",
 ]

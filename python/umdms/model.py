@@ -209,6 +209,21 @@ class ModelBuilder:
         self._output_names += [f"{name}_x", f"{name}_y"]
         self._record("add_point_output", node=node, offset=list(off), name=name)
 
+    def add_linear_output(self, coefficients: Mapping[str, float], *, name: str) -> None:
+        """Output y = Σ c_i q_i over free coordinates named as in ``Model.coordinate_names`` ("x1",
+        "cart.x"), e.g. a relative joint angle {"theta8": 1, "theta5": -1}."""
+        if not isinstance(coefficients, Mapping) or not coefficients:
+            raise TypeError("coefficients must be a non-empty mapping coordinate name -> weight")
+        names = {coordinate_name(n, a): (n, a) for n, cs in self._nodes.items() for a, v in cs.items()
+                 if not isinstance(v, Fixed)}
+        terms = []
+        for coord, w in coefficients.items():
+            if coord not in names:
+                raise ValueError(f"linear output: unknown free coordinate {coord!r}")
+            terms.append([*names[coord], finite_number(w, f"coefficient of {coord}")])
+        self._new_name(name, self._output_names, "output")
+        self._record("add_linear_output", terms=terms, name=name)
+
     # ------------------------------------------------------------------ build
     def build(self) -> "Model":
         """The immutable model (validated again in C++)."""
@@ -272,6 +287,8 @@ class ModelBuilder:
                 desc.add(_core.CoordinateOutput(coord(kw["node"], kw["axis"])))
             elif kind == "add_point_output":
                 desc.add(_core.PointOutput(point(kw["node"], kw["offset"])))
+            elif kind == "add_linear_output":
+                desc.add(_core.LinearOutput([index[(n, a)] for n, a, _ in kw["terms"]], [w for _, _, w in kw["terms"]]))
         core = _core.Model(desc)
         names = [coordinate_name(n, a) for (n, a) in index]
         return Model(self._name, core, np.array(q_ref), names, list(self._constraint_names),
@@ -453,6 +470,8 @@ class Model:
                 getattr(b, kind)(a, bb, **kw)
             elif kind == "set_gravity":
                 b.set_gravity(kw["gravity"])
+            elif kind == "add_linear_output":
+                b.add_linear_output({coordinate_name(n, a): w for n, a, w in kw["terms"]}, name=kw["name"])
             else:
                 node = kw.pop("node")
                 getattr(b, kind)(node, **kw)

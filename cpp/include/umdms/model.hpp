@@ -83,6 +83,11 @@ struct ForceInput { int index = -1; int column = -1; };        // force on one f
 struct TorqueInput { int driven = -1, reaction = -1, column = -1; };  // +1 driven, −1 reaction (−1: ground)
 struct CoordinateOutput { Coord c; int row = -1; };            // 1 output
 struct PointOutput { Point p; int row = -1; };                 // 2 outputs: x then y
+struct LinearOutput {                                          // 1 output: Σ weight_i q_index_i
+  std::vector<int> index;
+  std::vector<double> weight;
+  int row = -1;
+};
 
 // Everything that defines a model, as plain data. Validated by the Model constructor.
 // The add_* methods of constraints, inputs and outputs assign rows and columns in call order.
@@ -100,6 +105,7 @@ struct ModelDescription {
   void add(const TorqueInput& u);
   void add(const CoordinateOutput& o);
   void add(const PointOutput& o);
+  void add(const LinearOutput& o);
 
   int nq = 0;
   int n_constraints = 0, n_inputs = 0, n_outputs = 0;
@@ -116,6 +122,7 @@ struct ModelDescription {
   std::vector<TorqueInput> torque_inputs;
   std::vector<CoordinateOutput> coordinate_outputs;
   std::vector<PointOutput> point_outputs;
+  std::vector<LinearOutput> linear_outputs;
 };
 
 // The immutable model.

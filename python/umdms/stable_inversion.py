@@ -1,0 +1,180 @@
+"""Stable inversion: the reference for non-minimum-phase inversion (design.md §6, paper section 8).
+
+The servo-constrained system (1–3) with y = y_d, unknowns q, λ, u, is solved on the time grid as one
+boundary value problem. Discretization: the generalized-α formulas of direct transcription (the same
+constraints as :func:`umdms.solve_dt`, second order). The discrete system leaves 2 n_z + 6 unknowns
+free at t0 besides; they are fixed by
+
+- the output rate and acceleration at t0: D v0 = ẏ_d(t0), D v̇0 + (∂(D v)/∂q) v0 = ÿ_d(t0);
+- at t0, no component of the internal-dynics state w = (Nᵀ(q − q_e), Nᵀ q̇) along the stable
+  eigenvectors of the linearized zero dynamics at the initial rest configuration, and at tf none along
+  the unstable ones at the final configuration (left eigenvectors ℓ: ℓᵀ w = 0).
+
+The square system is solved by Newton with a sparse LU (Eigen) from the rigid motion.
+"""
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from . import _core
+from ._checks import finite_number, positive_int
+from .integrator import check_constraint_rank
+from .problem import InverseDynamicsProblem
+from .shooting import rigid_motion
+from .solution import Solution
+from .statics import zero_dynamics
+
+__all__ = ["solve_stable_inversion", "boundary_rows"]
+
+
+def _left_subspace(Az: np.ndarray, stable: bool) -> np.ndarray:
+    """Real basis (rows) of the left eigenvectors of Az for Re λ < 0 (stable) or > 0."""
+    lam, L = np.linalg.eig(Az.T)
+    rows = []
+    used = np.zeros(lam.size, dtype=bool)
+    for i, l in enumerate(lam):
+        if used[i] or (l.real < 0) != stable or abs(l.real) < 1e-9 * max(1.0, abs(l)):
+            continue
+        used[i] = True
+        if abs(l.imag) > 1e-12 * max(1.0, abs(l)):
+            j = int(np.argmin(np.abs(lam - np.conj(l)) + used * 1e300))
+            used[j] = True
+            rows += [L[:, i].real, L[:, i].imag]
+        else:
+            rows.append(L[:, i].real)
+    return np.array(rows).reshape(len(rows), Az.shape[0])
+
+
+def boundary_rows(model: Any, q_e: np.ndarray, stable: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows (Cq, Cv, rhs) with Cq q + Cv v = rhs: no component of the zero-dynamics state at q_e along its
+    stable (``stable=True``) or unstable eigenvectors."""
+    z = zero_dynamics(model, q_e)
+    nz = z.N.shape[1]
+    try:
+        Minv = np.linalg.inv(z.Mz)
+    except np.linalg.LinAlgError:
+        raise ValueError("stable inversion: the zero dynamics have a singular mass matrix (Wᵀ M N)") from None
+    Az = np.block([[np.zeros((nz, nz)), np.eye(nz)], [-Minv @ z.Kz, -Minv @ z.Cz]])
+    ell = _left_subspace(Az, stable)
+    Cq, Cv = ell[:, :nz] @ z.N.T, ell[:, nz:] @ z.N.T
+    return Cq, Cv, Cq @ q_e
+
+
+def _output_rows(model: Any, q0, v0, vd0, yd0, ydd0):
+    """(D v0 − ẏ_d, D v̇0 + (∂(D v)/∂q) v0 − ÿ_d) at t0, the second term by a central difference along v0."""
+    D = model.evaluate(q0, what=("D",)).D
+    eps = 1e-6 * max(1.0, float(np.max(np.abs(v0))))
+    dD = (model.evaluate(q0 + eps * v0, what=("D",)).D - model.evaluate(q0 - eps * v0, what=("D",)).D) / (2 * eps)
+    return np.concatenate([D @ v0 - yd0, D @ vd0 + dD @ v0 - ydd0])
+
+
+def solve_stable_inversion(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8, tol: float = 1e-9,
+                           max_iter: int = 30, progress: bool = True) -> Solution:
+    """Stable inverse of the problem's model and trajectory on N steps (the objective is not used).
+
+    Returns a :class:`Solution` (method "si"); ``success`` is False with a message if Newton does not
+    converge in ``max_iter`` iterations to |F|∞ ≤ tol.
+    """
+    if not isinstance(problem, InverseDynamicsProblem):
+        raise TypeError("problem must be a umdms.InverseDynamicsProblem")
+    N = positive_int(N, "N")
+    rho = finite_number(rho_inf, "rho_inf")
+    if not 0.0 <= rho <= 1.0:
+        raise ValueError(f"rho_inf must lie in [0, 1], got {rho}")
+    tol = finite_number(tol, "tol")
+    if tol <= 0:
+        raise ValueError(f"tol must be > 0, got {tol}")
+    max_iter = positive_int(max_iter, "max_iter")
+    t_total = time.perf_counter()
+    model = problem.model
+    r, m, s = model.nq, model.n_constraints, model.n_inputs
+    t = problem.t0 + (problem.tf - problem.t0) * np.arange(N + 1) / N
+    h = t[1] - t[0]
+    rigid = rigid_motion(problem, t)
+    check_constraint_rank(model, rigid.q[0], "the initial guess")
+    Y, Yd, Ydd = problem.trajectory.evaluate(t)
+    nlp = _core.TranscriptionNLP(model.core, N, problem.t0, problem.tf, rho, Y, [])
+    nz, n = nlp.step_size, nlp.n_variables
+    bc0 = boundary_rows(model, rigid.q[0], stable=True)
+    bcf = boundary_rows(model, rigid.q[-1], stable=False)
+    n_bc = bc0[0].shape[0] + bcf[0].shape[0]
+    if nlp.n_constraints + 2 * s + n_bc != n:
+        raise ValueError(f"stable inversion: {bc0[0].shape[0]} stable poles at t0 and {bcf[0].shape[0]} unstable "
+                         f"at tf do not close the system ({nlp.n_variables - nlp.n_constraints - 2 * s} conditions "
+                         "needed); the zero dynamics must be hyperbolic at both ends")
+    rows_dt, cols_dt = nlp.jacobian_structure()
+    vdot = np.gradient(rigid.v, h, axis=0) if N > 1 else np.zeros_like(rigid.v)
+    x = np.hstack([rigid.q, rigid.v, vdot, vdot, rigid.lam, rigid.u]).ravel()
+    K = N * nz  # first variable of the last step
+    i_q0, i_v0, i_vd0 = np.arange(r), r + np.arange(r), 2 * r + np.arange(r)
+
+    def residual(xx):
+        out = nlp.evaluate(xx, True)
+        extra = _output_rows(model, xx[i_q0], xx[i_v0], xx[i_vd0], Yd[0], Ydd[0])
+        b0 = bc0[0] @ xx[i_q0] + bc0[1] @ xx[i_v0] - bc0[2]
+        bf = bcf[0] @ xx[K + np.arange(r)] + bcf[1] @ xx[K + r + np.arange(r)] - bcf[2]
+        return np.concatenate([out["c"], extra, b0, bf]), out
+
+    history = []
+    F, out = residual(x)
+    status, message = -1, f"Newton did not reach |F| <= {tol:g} in {max_iter} iterations"
+    for it in range(max_iter + 1):
+        err = float(np.max(np.abs(F)))
+        history.append({"iteration": it, "objective": 0.0, "inf_pr": err, "inf_du": 0.0,
+                        "time": time.perf_counter() - t_total})
+        if progress:
+            print(f"umdms SI: iteration {it:3d}  |F| = {err:.3e}", flush=True)
+        if not np.isfinite(err):
+            status, message = -13, "non-finite residual"
+            break
+        if err <= tol:
+            status, message = 0, "converged"
+            break
+        if it == max_iter:
+            break
+        # Jacobian: DT triplets, then the 2s output rows (central differences over q0, v0, v̇0), then BCs.
+        cols_x = np.concatenate([i_q0, i_v0, i_vd0])
+        E = np.zeros((2 * s, cols_x.size))
+        for j, c in enumerate(cols_x):
+            d = 1e-7 * max(1.0, abs(x[c]))
+            xp, xm = x[[i_q0, i_v0, i_vd0]].copy(), x[[i_q0, i_v0, i_vd0]].copy()
+            xp.flat[j] += d
+            xm.flat[j] -= d
+            E[:, j] = (_output_rows(model, *xp, Yd[0], Ydd[0]) - _output_rows(model, *xm, Yd[0], Ydd[0])) / (2 * d)
+        m_dt = nlp.n_constraints
+        er, ec = np.nonzero(E)
+        B0 = np.hstack([bc0[0], bc0[1]])
+        Bf = np.hstack([bcf[0], bcf[1]])
+        b0r, b0c = np.nonzero(np.ones_like(B0))
+        bfr, bfc = np.nonzero(np.ones_like(Bf))
+        rows = np.concatenate([rows_dt, m_dt + er, m_dt + 2 * s + b0r, m_dt + 2 * s + bc0[0].shape[0] + bfr])
+        cols = np.concatenate([cols_dt, cols_x[ec], b0c, K + bfc])
+        vals = np.concatenate([out["jac"], E[er, ec], B0[b0r, b0c], Bf[bfr, bfc]])
+        try:
+            dx = _core.sparse_solve(n, rows.astype(np.int32), cols.astype(np.int32), vals, -F)
+        except ValueError as exc:
+            status, message = -3, f"Newton step failed: {exc}"
+            break
+        step = 1.0
+        for _ in range(20):  # backtracking on the residual
+            F_try, out_try = residual(x + step * dx)
+            if np.all(np.isfinite(F_try)) and np.max(np.abs(F_try)) < err:
+                break
+            step *= 0.5
+        x, F, out = x + step * dx, F_try, out_try
+    Z = x.reshape(N + 1, nz)
+    q, v, lam, u = Z[:, :r], Z[:, r:2 * r], Z[:, 4 * r:4 * r + m], Z[:, 4 * r + m:]
+    total = time.perf_counter() - t_total
+    sol = Solution(model=model, method="si", t_nodes=t, q_nodes=q.copy(), v_nodes=v.copy(), u_nodes=u.copy(), t=t,
+                   q=q.copy(), v=v.copy(), u=u.copy(), lam=lam.copy(), y=_core.outputs(model.core, q), y_desired=Y,
+                   y_desired_nodes=Y, internal_coefficients=problem.internal, internal_name=problem.internal_name,
+                   success=status == 0, status=status, message=message, iterations=len(history) - 1,
+                   objective=float("nan"), history=history, timings={"total": total},
+                   settings={"N": N, "M": 1, "rho_inf": rho, "tol": tol, "max_iter": max_iter, "h": h,
+                             "t0": problem.t0, "tf": problem.tf})
+    if progress:
+        print(f"umdms SI: {'success' if sol.success else 'FAILED'} ({message}), {total:.3f} s", flush=True)
+    return sol
