@@ -127,3 +127,39 @@ def test_linear_non_minimum_phase_system_matches_the_exact_stable_inverse_to_sec
         errors.append(np.max(np.abs(si.u[::N // 40, 0] - F_exact)) / np.max(np.abs(F_exact)))
     assert errors[1] < 1e-3
     assert 3.0 < errors[0] / errors[1] < 5.0, errors
+
+
+def test_non_convergence_is_reported():
+    si = solve_stable_inversion(PROBLEM, N=60, max_iter=1, progress=False)
+    assert not si.success and "did not reach" in si.message
+    dt = umdms.solve_dt(PROBLEM, N=60, max_iter=1, progress=False)
+    assert not dt.success and "Maximum number of iterations" in dt.message
+
+
+def mass_chain_with_output_between(damping):
+    b = umdms.ModelBuilder("two_masses_min_phase")
+    b.add_node("P1", x=0.0, y=umdms.fixed(0.0))
+    b.add_node("P2", x=L, y=umdms.fixed(0.0))
+    b.add_point_mass("P1", mass=M1)
+    b.add_point_mass("P2", mass=M2)
+    b.add_translational_spring("P1", "P2", stiffness=K, damping=damping, rest_length=L)
+    b.add_force_input("P1", "x", name="F")
+    b.add_linear_output({"P1.x": 0.5, "P2.x": 0.5}, name="y")  # between the masses: minimum phase
+    return umdms.InverseDynamicsProblem(b.build(), Line(0.5 * L, 0.5, 1.0, 3.0), 0.0, 4.0,
+                                        obj.internal({"P1.x": 1.0, "P2.x": -1.0}))
+
+
+def test_minimum_phase_zero_dynamics_put_every_condition_at_t0():
+    """Damped zeros in the left half-plane: both conditions at t0 (the causal inverse), none at tf."""
+    problem = mass_chain_with_output_between(damping=0.5)
+    assert np.all(umdms.zero_dynamics_poles(problem.model, problem.model.q_ref).real < 0)
+    si = solve_stable_inversion(problem, N=200, progress=False)
+    assert si.success and si.output_error()["dense_max"] < 1e-10
+    e = si.q[:, 0] - si.q[:, 1] + L  # the internal coordinate rests until the motion starts
+    assert np.max(np.abs(e[si.t < 0.9])) < 1e-10 * np.max(np.abs(e))
+
+
+def test_zero_dynamics_on_the_imaginary_axis_are_rejected():
+    problem = mass_chain_with_output_between(damping=0.0)
+    with pytest.raises(ValueError, match="do not close the system"):
+        solve_stable_inversion(problem, N=50, progress=False)
