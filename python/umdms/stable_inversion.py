@@ -20,10 +20,10 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from ._checks import finite_number, positive_int
+from ._checks import positive_int
 from .integrator import check_constraint_rank
 from .problem import InverseDynamicsProblem
-from .shooting import rigid_motion
+from .shooting import check_solver_args, rigid_motion
 from .solution import Solution
 from .statics import zero_dynamics
 
@@ -81,13 +81,7 @@ def solve_stable_inversion(problem: InverseDynamicsProblem, N: int = 240, rho_in
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")
     N = positive_int(N, "N")
-    rho = finite_number(rho_inf, "rho_inf")
-    if not 0.0 <= rho <= 1.0:
-        raise ValueError(f"rho_inf must lie in [0, 1], got {rho}")
-    tol = finite_number(tol, "tol")
-    if tol <= 0:
-        raise ValueError(f"tol must be > 0, got {tol}")
-    max_iter = positive_int(max_iter, "max_iter")
+    rho, tol, max_iter, _ = check_solver_args(rho_inf, tol, max_iter, "rigid", None)
     t_total = time.perf_counter()
     model = problem.model
     r, m, s = model.nq, model.n_constraints, model.n_inputs
