@@ -6,7 +6,7 @@ constraints as :func:`umdms.solve_dt`, second order). The discrete system leaves
 free at t0 besides; they are fixed by
 
 - the output rate and acceleration at t0: D v0 = ẏ_d(t0), D v̇0 + (∂(D v)/∂q) v0 = ÿ_d(t0);
-- at t0, no component of the internal-dynics state w = (Nᵀ(q − q_e), Nᵀ q̇) along the stable
+- at t0, no component of the internal-dynamics state w = (Nᵀ(q − q_e), Nᵀ q̇) along the stable
   eigenvectors of the linearized zero dynamics at the initial rest configuration, and at tf none along
   the unstable ones at the final configuration (left eigenvectors ℓ: ℓᵀ w = 0).
 
