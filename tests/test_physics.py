@@ -106,7 +106,6 @@ def relative_kinetic_energy(rel, rel_dot, data):
     (m1, m2, m3), (J1, J2, J3) = [a["mass"] for a in data["arms"]], [a["inertia_com"] for a in data["arms"]]
     th = np.array([a1, a1 + a2, a1 + a2 + be])
     om = np.array([a1d, a1d + a2d, a1d + a2d + bed])
-    e = lambda t: np.array([np.cos(t), np.sin(t)])
     de = lambda t, w: w * np.array([-np.sin(t), np.cos(t)])
     v_base = np.array([xd, 0.0])
     v1 = v_base + s1 * de(th[0], om[0])

@@ -4,13 +4,13 @@
 #include <pybind11/stl.h>
 
 #include "checks.hpp"
+#include "nlp_common.hpp"
 #include "umdms/shooting.hpp"
 
 namespace py = pybind11;
 using namespace umdms;
 using namespace pybind11::literals;
 using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-using IntVec = Eigen::Matrix<int, Eigen::Dynamic, 1>;
 
 namespace {
 
@@ -23,8 +23,9 @@ py::dict report_dict(const ShootingReport& r) {
 }  // namespace
 
 void bind_shooting(py::module_& m) {
-  py::class_<ShootingNLP>(m, "ShootingNLP", "Direct multiple shooting NLP (paper eq. 11-16); one workspace per interval.")
-      .def(py::init([](std::shared_ptr<Model> model, int N, int M, double t0, double tf, double rho_inf, double tol,
+  py::class_<ShootingNLP> cls(m, "ShootingNLP", "Direct multiple shooting NLP (paper eq. 11-16); one workspace per interval.");
+  bind::bind_nlp_common(cls);
+  cls.def(py::init([](std::shared_ptr<Model> model, int N, int M, double t0, double tf, double rho_inf, double tol,
                        int max_iter, int threads, bool dynamic_schedule, const Mat& y_d, const py::list& terms) {
              if (!(tol > 0.0) || !std::isfinite(tol)) throw std::invalid_argument("tol must be a positive finite number");
              if (max_iter < 1) throw std::invalid_argument("max_iter must be >= 1");
@@ -38,26 +39,11 @@ void bind_shooting(py::module_& m) {
              s.newton = NewtonOptions{tol, max_iter};
              s.threads = threads;
              s.dynamic_schedule = dynamic_schedule;
-             std::vector<ObjectiveTerm> obj;
-             for (const auto& item : terms) {
-               auto t = item.cast<py::tuple>();
-               obj.push_back(ObjectiveTerm{t[0].cast<Vec>(), t[1].cast<Vec>(), t[2].cast<double>(), t[3].cast<bool>()});
-             }
-             return std::make_unique<ShootingNLP>(model, s, y_d, std::move(obj));
+             return std::make_unique<ShootingNLP>(model, s, y_d, bind::objective_terms(terms));
            }),
            "model"_a.none(false), "N"_a, "M"_a, "t0"_a, "tf"_a, "rho_inf"_a, "tol"_a, "max_iter"_a, "threads"_a,
            "dynamic_schedule"_a, "y_d"_a, "objective"_a,
            "y_d: (N+1, n_y) outputs at the nodes; objective: list of (a (2r+s), b (N+1), weight, terminal).")
-      .def_property_readonly("n_variables", &ShootingNLP::n_variables)
-      .def_property_readonly("n_constraints", &ShootingNLP::n_constraints)
-      .def_property_readonly("n_nonzeros", &ShootingNLP::n_nonzeros)
-      .def_property_readonly("step", &ShootingNLP::step, "h = (tf - t0)/(N M)")
-      .def("jacobian_structure",
-           [](const ShootingNLP& p) {
-             return py::make_tuple(Eigen::Map<const IntVec>(p.jacobian_rows().data(), p.n_nonzeros()),
-                                   Eigen::Map<const IntVec>(p.jacobian_cols().data(), p.n_nonzeros()));
-           },
-           "(rows, cols) of the Jacobian triplets, fixed; evaluate() writes values in this order.")
       .def(
           "evaluate",
           [](ShootingNLP& p, const Eigen::Ref<const Vec>& x, bool with_jacobian) {
@@ -79,15 +65,6 @@ void bind_shooting(py::module_& m) {
           },
           "x"_a, "with_jacobian"_a = true,
           "Constraints c, Jacobian values jac (nnz), objective f and gradient at x; report fields.")
-      .def(
-          "objective",
-          [](const ShootingNLP& p, const Eigen::Ref<const Vec>& x) {
-            bind::check_vector(x, p.n_variables(), "x");
-            Vec grad = Vec::Zero(p.n_variables());
-            const double f = p.objective(x, grad);
-            return py::make_tuple(f, grad);
-          },
-          "x"_a)
       .def(
           "dense",
           [](ShootingNLP& p, const Eigen::Ref<const Vec>& x) {

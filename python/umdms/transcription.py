@@ -38,7 +38,7 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
 
     t_total = time.perf_counter()
     model = problem.model
-    r, m, s = model.nq, model.n_constraints, model.n_inputs
+    r, m = model.nq, model.n_constraints
     t = problem.t0 + (problem.tf - problem.t0) * np.arange(N + 1) / N
     h = (problem.tf - problem.t0) / N
 
