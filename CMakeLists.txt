@@ -9,8 +9,13 @@ endif()
 
 option(UMDMS_OPENMP "Parallel shooting intervals with OpenMP" ON)
 option(UMDMS_BENCH "Build the C++ benchmarks in bench/ (not for the Python package)" OFF)
+option(UMDMS_PYTHON "Build the Python module umdms._core" ON)
 
-find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)
+if(UMDMS_PYTHON)
+  find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)
+else()  # the interpreter only locates cmeel-eigen
+  find_package(Python 3.10 REQUIRED COMPONENTS Interpreter)
+endif()
 
 # cmeel-eigen installs Eigen under its own prefix, which CMake does not search by itself.
 execute_process(COMMAND "${Python_EXECUTABLE}" -m cmeel cmake
@@ -20,10 +25,10 @@ if(CMEEL_PREFIX)
   list(PREPEND CMAKE_PREFIX_PATH ${CMEEL_PREFIX})
 endif()
 find_package(Eigen3 3.4 CONFIG REQUIRED)
-find_package(pybind11 CONFIG REQUIRED)
 
 add_library(umdms_core STATIC
   cpp/src/model.cpp
+  cpp/src/model_io.cpp
   cpp/src/evaluate.cpp
   cpp/src/statics.cpp
   cpp/src/generalized_alpha.cpp
@@ -53,16 +58,19 @@ else()
   message(STATUS "umdms: OpenMP disabled (UMDMS_OPENMP=OFF)")
 endif()
 
-pybind11_add_module(_core
-  cpp/bindings/module.cpp
-  cpp/bindings/bind_model.cpp
-  cpp/bindings/bind_statics.cpp
-  cpp/bindings/bind_integrator.cpp
-  cpp/bindings/bind_shooting.cpp
-  cpp/bindings/bind_transcription.cpp
-  cpp/bindings/bind_sparse.cpp)
-target_link_libraries(_core PRIVATE umdms_core)
-install(TARGETS _core DESTINATION umdms)
+if(UMDMS_PYTHON)
+  find_package(pybind11 CONFIG REQUIRED)
+  pybind11_add_module(_core
+    cpp/bindings/module.cpp
+    cpp/bindings/bind_model.cpp
+    cpp/bindings/bind_statics.cpp
+    cpp/bindings/bind_integrator.cpp
+    cpp/bindings/bind_shooting.cpp
+    cpp/bindings/bind_transcription.cpp
+    cpp/bindings/bind_sparse.cpp)
+  target_link_libraries(_core PRIVATE umdms_core)
+  install(TARGETS _core DESTINATION umdms)
+endif()
 
 if(UMDMS_BENCH)
   add_subdirectory(bench)

@@ -5,6 +5,7 @@
 
 #include "checks.hpp"
 #include "umdms/model.hpp"
+#include "umdms/model_io.hpp"
 
 namespace py = pybind11;
 using namespace umdms;
@@ -89,7 +90,12 @@ void bind_model(py::module_& m) {
       .def_property_readonly("n_inputs", &Model::n_inputs)
       .def_property_readonly("n_outputs", &Model::n_outputs)
       .def_property_readonly("input_matrix", [](const Model& mo) { return Mat(mo.input_matrix()); },
-                             "A (r × s), constant.");
+                             "A (r × s), constant.")
+      .def("to_text", [](const Model& mo) { return model_to_text(mo.description()); },
+           "The description as text (model_io.hpp), read back exactly by model_from_text.");
+  m.def(
+      "model_from_text", [](const std::string& text) { return std::make_shared<Model>(model_from_text(text)); },
+      "text"_a, "The Model of a text written by Model.to_text(); ValueError names the bad line.");
 
   m.attr("MASS") = static_cast<unsigned>(kMass);
   m.attr("FORCES") = static_cast<unsigned>(kForces);

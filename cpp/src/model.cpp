@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <initializer_list>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -144,7 +145,9 @@ Model::Model(ModelDescription d) : d_(std::move(d)) {
     check_coords({c.x, c.y}, nq, "slider", k);
     check_finite(c.origin, "origin", "slider", k);
     if (!c.normal.allFinite() || c.normal.norm() == 0.0) fail("slider", k, "normal must be finite and non-zero");
-    c.normal.normalize();
+    // Normalizing an already unit normal again would change its last bits (and a model read back
+    // from text would differ from the one written).
+    if (std::abs(c.normal.norm() - 1.0) > 4 * std::numeric_limits<double>::epsilon()) c.normal.normalize();
   }
   for (std::size_t k = 0; k < d_.force_inputs.size(); ++k) check_index(d_.force_inputs[k].index, nq, "force input", k);
   for (std::size_t k = 0; k < d_.torque_inputs.size(); ++k) {

@@ -65,6 +65,9 @@ class Model:
     n_inputs: int
     n_outputs: int
     input_matrix: F64
+    def to_text(self) -> str: ...
+
+def model_from_text(text: str) -> Model: ...
 
 class ModelData:
     def __init__(self, model: Model) -> None: ...

@@ -1,0 +1,72 @@
+"""The model as text (C++ model_io): a model read back evaluates bit for bit like the original, for
+every element, constraint, input and output kind; bad text is rejected with the line and reason."""
+import numpy as np
+import pytest
+
+from umdms import _core
+from umdms.examples import cart_three_arms
+
+import umdms
+from small_models import ALL
+
+
+def linear_output() -> umdms.Model:
+    b = umdms.ModelBuilder("linear_output")
+    b.add_node("A", x=0.0, y=umdms.fixed(0.0), theta=0.2)
+    b.add_node("B", x=0.1, y=0.3, theta=-0.4)
+    b.add_rigid_body("A", mass=1.0, com=(0.5, 0.0), inertia=0.1)
+    b.add_rigid_body("B", mass=1.5, com=(0.2, 0.1), inertia=0.2)
+    b.add_linear_output({"B.theta": 1.0, "A.theta": -0.5}, name="relative")
+    b.add_coordinate_output("B", "x", name="x")
+    return b.build()
+
+
+def all_models():
+    return [f() for f in ALL.values()] + [linear_output()]
+
+
+def _evaluation(core, q, v, a, lam):
+    data = _core.ModelData(core)
+    _core.evaluate(core, data, q, v, a, lam, 0.3, _core.ALL)
+    return [data.M, data.g, data.Kt, data.Ct, data.Phi, data.B, data.dBv_dq, data.dHv_dq, data.y, data.D]
+
+
+@pytest.mark.parametrize("model", [*all_models(), cart_three_arms()], ids=lambda m: m.name)
+def test_round_trip_is_exact(model):
+    core = model.core
+    text = core.to_text()
+    back = _core.model_from_text(text)
+    assert back.to_text() == text
+    assert (back.nq, back.n_constraints, back.n_inputs, back.n_outputs) == (
+        core.nq, core.n_constraints, core.n_inputs, core.n_outputs)
+    np.testing.assert_array_equal(back.input_matrix, core.input_matrix)
+    rng = np.random.default_rng(3)
+    r, m = core.nq, core.n_constraints
+    q = model.q_ref + 0.1 * rng.standard_normal(r)
+    args = (q, rng.standard_normal(r), rng.standard_normal(r), rng.standard_normal(m))
+    for x, y in zip(_evaluation(core, *args), _evaluation(back, *args)):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_every_record_kind_is_covered():
+    kinds = {line.split()[0] for model in all_models() for line in model.core.to_text().splitlines()}
+    kinds |= {line.split()[0] for line in cart_three_arms().core.to_text().splitlines()}
+    assert kinds >= {"rigid_body", "point_mass", "rotational_spring", "translational_spring", "rigid_offset",
+                     "hinge", "fixed_coordinate", "slider", "force_input", "torque_input", "coordinate_output",
+                     "point_output", "linear_output"}
+
+
+@pytest.mark.parametrize("edit, reason", [
+    (lambda t: t.replace("umdms-model 1", "umdms-model 2"), "header"),
+    (lambda t: t.replace("\nend\n", "\n"), "missing 'end'"),
+    (lambda t: t.replace("hinge q", "hinge x"), "not a coordinate"),
+    (lambda t: t.replace("point_mass", "point_mas"), "unknown record 'point_mas'"),
+    (lambda t: t.replace("\nend", "\nhinge q0 q1\nend"), "too few fields"),
+    (lambda t: t.replace("\nend", "\nforce_input 0 1\nend"), "unexpected field '1'"),
+    (lambda t: t.replace("\nend", "\nforce_input 0.5\nend"), "whole number"),
+    (lambda t: t.replace("\nend", "\nforce_input 99\nend"), "99"),
+])
+def test_bad_text_names_the_line_and_reason(edit, reason):
+    text = edit(cart_three_arms().core.to_text())
+    with pytest.raises(ValueError, match=reason):
+        _core.model_from_text(text)
