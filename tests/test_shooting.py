@@ -166,6 +166,21 @@ def test_a_failing_solve_reports_honestly():
     sol = umdms.solve_dms(PROBLEM, N=40, M=5, threads=1, max_iter=1, progress=False)
     assert not sol.success
     assert sol.status == -1 and "Maximum number of iterations" in sol.message
+    assert "full steps failed" in sol.message and "filter line search" in sol.message  # the fallback ran
+
+
+@pytest.mark.parametrize("N", [40, 320])
+def test_full_steps_and_the_filter_line_search_reach_the_same_solution(N):
+    """line_search="auto" takes full steps; Ipopt's filter takes its own path (more iterations at N = 320)
+    to the same optimum. The objective agrees to the solver tolerance; β agrees to 1e-3 of its peak only,
+    because the optimum is flat along the slow decay of β into the pre-actuation phase (β(t0) differs
+    by 4e-5 rad at N = 320 while J agrees to 1e-11)."""
+    auto = umdms.solve_dms(PROBLEM, N=N, M=5, threads=2, progress=False, tol=1e-9)
+    filt = umdms.solve_dms(PROBLEM, N=N, M=5, threads=2, progress=False, tol=1e-9, line_search="filter")
+    assert auto.success and filt.success and "full steps failed" not in auto.message
+    assert auto.iterations <= filt.iterations
+    assert np.max(np.abs(auto.internal - filt.internal)) < 1e-3 * np.max(np.abs(filt.internal))
+    assert abs(auto.objective - filt.objective) < 1e-7 * filt.objective
 
 
 @pytest.mark.parametrize("kwargs, error, match", [
@@ -179,6 +194,7 @@ def test_a_failing_solve_reports_honestly():
     ({"ipopt_options": {"linear_solver": "ma97"}}, ValueError, "linear_solver='ma97' is not available"),
     ({"ipopt_options": {"hessian_approximation": "exact"}}, ValueError, "not available"),
     ({"warm_start": "previous"}, TypeError, "warm_start must be a umdms Solution"),
+    ({"line_search": "armijo"}, ValueError, "line_search must be one of"),
 ])
 def test_bad_arguments_raise_before_any_work(kwargs, error, match):
     with pytest.raises(error, match=match):

@@ -44,7 +44,7 @@ def _solve(args: argparse.Namespace) -> int:
 
     problem = examples.cart_three_arms_problem()
     sol = solve_dms(problem, N=args.N, M=args.M, rho_inf=args.rho_inf, threads=args.threads, tol=args.tol,
-                    max_iter=args.max_iter, progress=not args.quiet)
+                    max_iter=args.max_iter, progress=not args.quiet, line_search=args.line_search)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     sol.save(out / "solution.npz")
@@ -90,6 +90,8 @@ def main(argv: list[str] | None = None) -> int:
     solve.add_argument("--threads", type=int, default=None, help="threads for the intervals (default: all cores)")
     solve.add_argument("--tol", type=float, default=1e-6, help="Ipopt tolerance (default 1e-6)")
     solve.add_argument("--max-iter", type=int, default=100, help="Ipopt iterations at most (default 100)")
+    solve.add_argument("--line-search", choices=("auto", "filter", "none"), default="auto",
+                       help="auto: full steps, Ipopt's filter if they fail (default); filter; none")
     solve.add_argument("--out", default="umdms-out", help="output folder (default umdms-out)")
     solve.add_argument("--quiet", action="store_true", help="no per-iteration progress")
     args = parser.parse_args(argv)

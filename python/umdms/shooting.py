@@ -25,6 +25,12 @@ _FIXED_OPTIONS = {"hessian_approximation": "limited-memory", "linear_solver": "m
 # no iteration here. All can be overridden through ipopt_options.
 DEFAULT_IPOPT_OPTIONS = {"mumps_permuting_scaling": 0, "mumps_scaling": 0, "mumps_pivot_order": 0,
                          "constr_mult_init_max": 0.0}
+# line_search="auto": full quasi-Newton steps first. On the benchmark (M = 5) Ipopt's filter rejects
+# the first steps, whose constraint violation grows before it collapses, and backtracks: N = 320 took
+# 7 iterations and 17 evaluations, N = 640 19 and 105; full steps take 4/5, 5/6 (N = 1280: 16/17),
+# and 4 to 13 for M = 1 … 10. Should full steps fail, the solve restarts with the filter.
+LINE_SEARCH = {"auto": ({"accept_every_trial_step": "yes"}, {}), "none": ({"accept_every_trial_step": "yes"},),
+               "filter": ({},)}
 
 
 def default_threads() -> int:
@@ -155,7 +161,7 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
               threads: Optional[int] = None, tol: float = 1e-6, max_iter: int = 100, initial_guess: str = "rigid",
               warm_start: Optional[Solution] = None, progress: bool = True,
               ipopt_options: Optional[Mapping[str, Any]] = None, newton_tol: float = 1e-12,
-              newton_max_iter: int = 25) -> Solution:
+              newton_max_iter: int = 25, line_search: str = "auto") -> Solution:
     """Feedforward inputs by direct multiple shooting (paper sections 3–7).
 
     N shooting intervals of M generalized-α steps (ρ∞), one evaluation per Ipopt iterate integrates
@@ -165,7 +171,9 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     or "rigid-zero-velocity"; ``warm_start``: a Solution whose nodes start the solve (interpolated if
     its N differs). ``newton_tol``: the integrator's Newton tolerance; the constraint values must be
     smooth well below ``tol`` for Ipopt's steps to converge (1e-10 made N = 320 need 25 iterations
-    instead of 7). Returns a :class:`Solution`; a failed solve has ``success = False`` and says why.
+    instead of 7). ``line_search``: "auto" (full steps, and Ipopt's filter line search from the same
+    guess if they fail), "filter" (Ipopt's default globalization only) or "none" (full steps only).
+    Returns a :class:`Solution`; a failed solve has ``success = False`` and says why.
     """
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")
@@ -176,6 +184,8 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     if newton_tol <= 0:
         raise ValueError("newton_tol must be > 0")
     newton_max_iter = positive_int(newton_max_iter, "newton_max_iter")
+    if line_search not in LINE_SEARCH:
+        raise ValueError(f"line_search must be one of {sorted(LINE_SEARCH)}, got {line_search!r}")
 
     t_total = time.perf_counter()
     model = problem.model
@@ -197,8 +207,18 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
                             True, Y_nodes, problem.objective_terms(N, rigid.q))
     banner = (f"umdms DMS: N = {N}, M = {M}, h = {nlp.step:.4g} s, rho_inf = {rho}, threads = {threads}, "
               f"{nlp.n_variables} variables, {nlp.n_constraints} constraints")
-    status, x, f_opt, message, driver, settings = run_ipopt(nlp, x0, N + 1, nx, problem.internal, r, tol, max_iter,
-                                                            options, progress, banner)
+    eval_time, evaluations, notes = 0.0, 0, []
+    for attempt, extra in enumerate(LINE_SEARCH[line_search]):
+        if attempt:
+            notes.append(f"full steps failed ({message}); solved again with Ipopt's filter line search")
+            if progress:
+                print(f"umdms DMS: {notes[-1]}", flush=True)
+        status, x, f_opt, message, driver, settings = run_ipopt(nlp, x0, N + 1, nx, problem.internal, r, tol,
+                                                                max_iter, {**extra, **options}, progress, banner)
+        eval_time, evaluations = eval_time + driver.eval_time, evaluations + driver.evaluations
+        if status in (0, 1):
+            break
+    message = "; ".join([*notes, message])
     f0 = nlp.objective(x0)[0]
     success = status in (0, 1)
 
@@ -213,9 +233,8 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     y = _core.outputs(model.core, dense["q"])
     t_dense = time.perf_counter() - t_dense
     total = time.perf_counter() - t_total
-    timings = {"total": total, "evaluation": driver.eval_time, "initial_guess": t_guess, "dense": t_dense,
-               "solver": max(0.0, total - driver.eval_time - t_guess - t_dense),
-               "evaluations": driver.evaluations}
+    timings = {"total": total, "evaluation": eval_time, "initial_guess": t_guess, "dense": t_dense,
+               "solver": max(0.0, total - eval_time - t_guess - t_dense), "evaluations": evaluations}
     iterations = int(driver.history[-1]["iteration"]) if driver.history else 0
     iterates = np.array(driver.iterates) if driver.iterates else np.zeros((0, N + 1))
     sol = Solution(model=model, method="dms", t_nodes=t_nodes, q_nodes=X[:, :r].copy(), v_nodes=X[:, r:2 * r].copy(),
@@ -226,7 +245,7 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
                    history=driver.history, internal_iterates=iterates, timings=timings,
                    settings={"N": N, "M": M, "rho_inf": rho, "threads": threads, "tol": tol, "max_iter": max_iter,
                              "initial_guess": "warm_start" if warm_start is not None else initial_guess,
-                             "newton_tol": newton_tol, "h": nlp.step, "t0": problem.t0, "tf": problem.tf,
+                             "newton_tol": newton_tol, "line_search": line_search, "h": nlp.step, "t0": problem.t0, "tf": problem.tf,
                              "initial_objective": float(f0), "ipopt_options": {k: v for k, v in settings.items()}})
     if progress:
         print(f"umdms DMS: {'success' if success else 'FAILED'} ({message}) after {iterations} iterations, "
