@@ -1,0 +1,259 @@
+"""umdms against the same task written as a CasADi user would write it (issue #6), in one run.
+
+The CasADi side (``casadi`` from the ``bench`` extra) is set up as well as CasADi allows:
+- the benchmark in relative coordinates (x, α1, α2, β): 4 DOF, state 8, Lagrange's equations built
+  symbolically from the kinetic energy and the spring–damper of the shipped JSON;
+- direct multiple shooting on the same grid: N intervals of M steps of explicit RK4 (the same step h
+  as umdms's M generalized-α steps), inputs piecewise linear between the nodes (as umdms), the
+  outputs y = (x, EF_x, EF_y) equal to y_d at every node, the objective ∫β² by the trapezoidal rule
+  over the nodes (as umdms);
+- the interval map as one CasADi Function called through ``map(N, "thread", threads)``;
+- Ipopt through ``nlpsol`` with CasADi's exact sparse Jacobian, either its exact Hessian or the
+  limited-memory one; same tol and constraint tolerance as umdms, MUMPS, same Ipopt linear algebra
+  settings as umdms;
+- the variant "collocation": CasADi's own collocation integrator (Legendre, degree 3) instead of RK4;
+- the same rigid-motion initial guess as umdms.
+Setup (building the expression graphs and nlpsol) is not timed; the time is the nlpsol call.
+
+Equal accuracy: at the same h, RK4 (fourth order) is more accurate than generalized-α (second
+order); a last row per N gives umdms with 2, 4, 8 or 16 times M, the first that is as accurate as the
+most accurate CasADi solution, and the fastest CasADi time over its time.
+
+Accuracy: each solution's node inputs, interpolated linearly, drive one reference simulation of the
+relative-coordinate model (scipy DOP853, rtol 1e-11) from the solution's own first node; the dense
+output error is max |y − y_d| over [t0, tf] of that simulation. Before that, the script checks that the
+relative model and umdms's absolute-coordinate model agree (same motion from the same state and
+inputs).
+
+    python bench/compare_casadi.py [--N 40 80 160 320 640 1280] [--M 5] [--threads 2] [--repeats 3]
+        [--variants rk4-lbfgs rk4-lbfgs-map rk4-exact-map collocation-lbfgs-map] [--json out.json]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import time
+
+import numpy as np
+
+try:
+    import casadi as ca
+except ImportError as exc:  # pragma: no cover - depends on the environment
+    raise SystemExit("compare_casadi.py needs CasADi: pip install '.[bench]'") from exc
+from scipy.integrate import solve_ivp
+
+import umdms
+from umdms.examples import cart_three_arms_data, cart_three_arms_problem, cart_three_arms_relative
+from umdms.shooting import default_threads, rigid_motion
+
+VARIANTS = ("rk4-lbfgs", "rk4-lbfgs-map", "rk4-exact-map", "collocation-lbfgs-map")
+
+
+def relative_model(data):
+    """xdot = f(x, u) of the benchmark in relative coordinates, and the outputs y(q)."""
+    q, qd = ca.SX.sym("q", 4), ca.SX.sym("qd", 4)
+    u = ca.SX.sym("u", 3)
+    (l1, l2, l3), arms = (a["length"] for a in data["arms"]), data["arms"]
+    x, a1, a2, b = q[0], q[1], q[2], q[3]
+    th = [a1, a1 + a2, a1 + a2 + b]
+    e = lambda t: ca.vertcat(ca.cos(t), ca.sin(t))
+    joints = [ca.vertcat(x, 0)]
+    for length, t in zip((l1, l2, l3), th):
+        joints.append(joints[-1] + length * e(t))
+    T = 0.5 * data["cart"]["mass"] * qd[0] ** 2
+    for arm, p, t in zip(arms, joints[:3], th):
+        com = p + arm["com"] * e(t)
+        vcom = ca.jtimes(com, q, qd)
+        thd = ca.jtimes(t, q, qd)
+        T += 0.5 * arm["mass"] * ca.dot(vcom, vcom) + 0.5 * arm["inertia_com"] * thd ** 2
+    joint = data["passive_joint"]
+    V = 0.5 * joint["stiffness"] * (b - joint["rest_angle"]) ** 2
+    g = ca.DM(data["gravity"])
+    for arm, p, t in zip(arms, joints[:3], th):
+        V -= arm["mass"] * ca.dot(g, p + arm["com"] * e(t))
+    V -= data["cart"]["mass"] * g[0] * x
+    Mq = ca.hessian(T, qd)[0]
+    dTdqd = ca.gradient(T, qd)
+    rhs = (ca.vertcat(u[0], u[1], u[2], -joint["damping"] * qd[3]) - ca.jtimes(dTdqd, q, qd)
+           + ca.gradient(T, q) - ca.gradient(V, q))
+    qdd = ca.solve(Mq, rhs)
+    f = ca.Function("f", [ca.vertcat(q, qd), u], [ca.vertcat(qd, qdd)])
+    y = ca.Function("y", [q], [ca.vertcat(x, joints[3])])
+    return f, y
+
+
+def build(variant, problem, f, yfun, N, M, threads):
+    """nlpsol and the packing of the variables for one variant."""
+    t0, tf = problem.t0, problem.tf
+    H = (tf - t0) / N
+    h = H / M
+    X0, U0, U1, tau0 = ca.MX.sym("X0", 8), ca.MX.sym("U0", 3), ca.MX.sym("U1", 3), ca.MX.sym("tau")
+    if variant.startswith("rk4"):
+        X = X0
+        for j in range(M):  # u linear over the interval, sampled at the RK4 stage times
+            uu = lambda s: U0 + (U1 - U0) * (j * h + s) / H
+            k1 = f(X, uu(0))
+            k2 = f(X + h / 2 * k1, uu(h / 2))
+            k3 = f(X + h / 2 * k2, uu(h / 2))
+            k4 = f(X + h * k3, uu(h))
+            X = X + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        F = ca.Function("F", [X0, U0, U1], [X])
+    else:
+        xs, p, t = ca.MX.sym("x", 8), ca.MX.sym("p", 6), ca.MX.sym("t")
+        uu = p[:3] + (p[3:] - p[:3]) * t / H
+        dae = {"x": xs, "p": p, "t": t, "ode": f(xs, uu)}
+        integ = ca.integrator("I", "collocation", dae, 0.0, H,
+                              {"number_of_finite_elements": M, "interpolation_order": 3,
+                               "collocation_scheme": "legendre", "rootfinder": "fast_newton"})
+        F = ca.Function("F", [X0, U0, U1], [integ(x0=X0, p=ca.vertcat(U0, U1))["xf"]])
+    w_x = ca.MX.sym("x", 8, N + 1)
+    w_u = ca.MX.sym("u", 3, N + 1)
+    if variant.endswith("-map"):
+        Fm = F.map(N, "thread", threads)
+        ends = Fm(w_x[:, :N], w_u[:, :N], w_u[:, 1:])
+    else:
+        ends = ca.horzcat(*[F(w_x[:, k], w_u[:, k], w_u[:, k + 1]) for k in range(N)])
+    t_nodes = t0 + H * np.arange(N + 1)
+    Yd = problem.trajectory(t_nodes)
+    ym = yfun.map(N + 1)
+    g = ca.veccat(ym(w_x[:4, :]) - ca.DM(Yd.T), ends - w_x[:, 1:])
+    weights = np.full(N + 1, H)
+    weights[[0, -1]] = H / 2
+    J = ca.dot(ca.DM(weights), (w_x[3, :] ** 2).T)
+    w = ca.veccat(w_x, w_u)
+    opts = {"print_time": False, "ipopt": {
+        "print_level": 0, "sb": "yes", "tol": 1e-6, "constr_viol_tol": 1e-6, "max_iter": 200,
+        "hessian_approximation": "limited-memory" if "lbfgs" in variant else "exact",
+        "mumps_permuting_scaling": 0, "mumps_scaling": 0, "mumps_pivot_order": 0}}
+    solver = ca.nlpsol("S", "ipopt", {"x": w, "f": J, "g": g}, opts)
+    return solver, g.size1(), t_nodes
+
+
+def guess(problem, t_nodes):
+    rigid = rigid_motion(problem, t_nodes)
+    qr = np.array([cart_three_arms_relative(q) for q in rigid.q])
+    vr = np.array([cart_three_arms_relative(v) for v in rigid.v])  # the map to (x, α1, α2, β) is linear
+    x = np.hstack([qr, vr]).T  # 8 × (N+1)
+    return np.concatenate([x.ravel(order="F"), rigid.u.T.ravel(order="F")])
+
+
+def reference_error(f, yfun, problem, t_nodes, x0, U):
+    """max |y − y_d| of a DOP853 simulation of the relative model driven by the node inputs U."""
+    fn = lambda t, x: np.asarray(f(x, [np.interp(t, t_nodes, U[:, j]) for j in range(3)])).ravel()
+    t_eval = np.linspace(problem.t0, problem.tf, 2001)
+    sim = solve_ivp(fn, (problem.t0, problem.tf), x0, method="DOP853", rtol=1e-11, atol=1e-12, t_eval=t_eval,
+                    max_step=(t_nodes[1] - t_nodes[0]) / 2)
+    y = np.array([np.asarray(yfun(q)).ravel() for q in sim.y[:4].T])
+    return float(np.max(np.abs(y - problem.trajectory(t_eval))))
+
+
+def check_models(f, model):
+    """Both models from the same relative state with the same constant inputs over 0.3 s."""
+    from umdms.examples import cart_three_arms_absolute
+
+    rel, rel_dot, u = np.array([0.1, 2.0, -2.4, 0.3]), np.array([0.2, -0.5, 0.8, 1.5]), np.array([3.0, 2.0, -1.0])
+    eps = 1e-7
+    Jq = np.array([(cart_three_arms_absolute(*(rel + eps * e)) - cart_three_arms_absolute(*(rel - eps * e))) / (2 * eps)
+                   for e in np.eye(4)]).T
+    ref = solve_ivp(lambda t, x: np.asarray(f(x, u)).ravel(), (0, 0.3), np.concatenate([rel, rel_dot]),
+                    method="DOP853", rtol=1e-12, atol=1e-12)
+    out = []
+    for h in (1e-4, 5e-5):  # the difference falls like h²: the models agree, what is left is generalized-α's error
+        sim = umdms.simulate(model, cart_three_arms_absolute(*rel), Jq @ rel_dot, 0.0, 0.3, h, lambda t: u, tol=1e-12)
+        out.append(float(np.max(np.abs(cart_three_arms_relative(sim.q[-1]) - ref.y[:4, -1]))))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--N", type=int, nargs="+", default=[40, 80, 160, 320, 640, 1280])
+    ap.add_argument("--M", type=int, default=5)
+    ap.add_argument("--threads", type=int, default=default_threads())
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS)
+    ap.add_argument("--max-casadi-seconds", type=float, default=60.0,
+                    help="skip a CasADi variant at larger N once one of its solves took longer than this")
+    ap.add_argument("--json")
+    args = ap.parse_args()
+
+    problem = cart_three_arms_problem()
+    f, yfun = relative_model(cart_three_arms_data())
+    d = check_models(f, problem.model)
+    print(f"relative CasADi model vs umdms absolute-coordinate model, 0.3 s from the same state: "
+          f"max |Δq_rel| = {d[0]:.1e} (h = 1e-4), {d[1]:.1e} (h = 5e-5): ratio {d[0] / d[1]:.1f}")
+    print(f"cart_three_arms, M = {args.M}, tol = 1e-6, {args.threads} threads, medians of {args.repeats} solves; "
+          f"CasADi {ca.__version__}")
+    print(f"{'N':>5s} {'method':24s} {'solve [s]':>10s} {'iter':>5s} {'status':8s} {'dense err [m]':>13s} "
+          f"{'umdms speed-up':>15s}")
+    rows, slow = [], set()
+    umdms.solve_dms(problem, N=20, M=args.M, threads=args.threads, progress=False)
+    for N in args.N:
+        runs = [umdms.solve_dms(problem, N=N, M=args.M, threads=args.threads, progress=False)
+                for _ in range(args.repeats)]
+        sol = runs[0]
+        t_umdms = statistics.median(r.timings["total"] for r in runs)
+        x0_rel = np.concatenate([cart_three_arms_relative(sol.q_nodes[0]), cart_three_arms_relative(sol.v_nodes[0])])
+        err = reference_error(f, yfun, problem, sol.t_nodes, x0_rel, sol.u_nodes)
+        print(f"{N:5d} {'umdms DMS (gen.-alpha)':24s} {t_umdms:10.3f} {sol.iterations:5d} "
+              f"{'ok' if sol.success else 'FAILED':8s} {err:13.2e} {'':>15s}", flush=True)
+        rows.append({"N": N, "method": "umdms", "seconds": t_umdms, "iterations": sol.iterations,
+                     "success": bool(sol.success), "dense_error": err})
+        for variant in args.variants:
+            if variant in slow:
+                print(f"{N:5d} {'casadi ' + variant:24s} {'skipped (slower than --max-casadi-seconds)':>40s}")
+                continue
+            solver, _, t_nodes = build(variant, problem, f, yfun, N, args.M, args.threads)
+            w0 = guess(problem, t_nodes)
+            times = []
+            for _ in range(args.repeats):
+                t0 = time.perf_counter()
+                res = solver(x0=w0, lbg=0, ubg=0)
+                times.append(time.perf_counter() - t0)
+                if times[-1] > args.max_casadi_seconds:
+                    break
+            stats = solver.stats()
+            w = np.asarray(res["x"]).ravel()
+            X = w[: 8 * (N + 1)].reshape(N + 1, 8)
+            U = w[8 * (N + 1):].reshape(N + 1, 3)
+            err = reference_error(f, yfun, problem, t_nodes, X[0], U)
+            t_ca = statistics.median(times)
+            ok = stats["success"]
+            print(f"{N:5d} {'casadi ' + variant:24s} {t_ca:10.3f} {stats['iter_count']:5d} "
+                  f"{'ok' if ok else 'FAILED':8s} {err:13.2e} {t_ca / t_umdms:14.1f}x", flush=True)
+            rows.append({"N": N, "method": "casadi " + variant, "seconds": t_ca, "iterations": stats["iter_count"],
+                         "success": bool(ok), "dense_error": err, "umdms_speedup": t_ca / t_umdms})
+            if max(times) > args.max_casadi_seconds:
+                slow.add(variant)
+        # Equal accuracy: RK4 is fourth order, generalized-α second order, so at the same h CasADi's
+        # solution is the more accurate one. umdms with more steps per interval until it is as accurate.
+        casadi_rows = [r for r in rows if r["N"] == N and r["method"] != "umdms" and r["success"]]
+        if casadi_rows:
+            target = min(r["dense_error"] for r in casadi_rows)
+            fastest = min(r["seconds"] for r in casadi_rows)
+            for k in (2, 4, 8, 16):
+                runs = [umdms.solve_dms(problem, N=N, M=k * args.M, threads=args.threads, progress=False)
+                        for _ in range(args.repeats)]
+                sol = runs[0]
+                t_eq = statistics.median(r.timings["total"] for r in runs)
+                x0_rel = np.concatenate([cart_three_arms_relative(sol.q_nodes[0]),
+                                         cart_three_arms_relative(sol.v_nodes[0])])
+                err = reference_error(f, yfun, problem, sol.t_nodes, x0_rel, sol.u_nodes)
+                if err <= target or k == 16:
+                    break
+            print(f"{N:5d} {f'umdms M = {k * args.M} (same accuracy)':24s} {t_eq:10.3f} {sol.iterations:5d} "
+                  f"{'ok' if sol.success else 'FAILED':8s} {err:13.2e} {fastest / t_eq:14.1f}x "
+                  f"(fastest CasADi / this)", flush=True)
+            rows.append({"N": N, "method": f"umdms M={k * args.M}", "seconds": t_eq, "iterations": sol.iterations,
+                         "success": bool(sol.success), "dense_error": err, "fastest_casadi_over_this": fastest / t_eq})
+    if args.json:
+        from umdms._io import atomic_write
+
+        text = json.dumps({"M": args.M, "threads": args.threads, "casadi": ca.__version__, "rows": rows}, indent=1)
+        atomic_write(args.json, lambda fh: fh.write(text.encode()))
+        print(f"wrote {args.json}")
+
+
+if __name__ == "__main__":
+    main()
