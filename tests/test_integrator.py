@@ -236,3 +236,24 @@ def test_bad_shapes_and_nan_in_simulate_and_interval_map():
         umdms.simulate(model, q0, np.zeros(16), 0.0, 0.1, 0.01, ([0.0, 0.05], np.zeros((2, 3))))
     with pytest.raises(ValueError, match="the model has 3 inputs"):
         umdms.simulate(model, q0, np.zeros(16), 0.0, 0.1, 0.01)
+
+
+def test_small_steps_stay_second_order_whatever_the_newton_tolerance():
+    """The Newton residual is in length units (βh² r): at small h a predictor inside the tolerance can
+    be off by tol/(βh²) in acceleration. The integrator never accepts the predictor, so the result
+    does not depend on the tolerance and the error keeps falling like h² (it used to stall at h = 2.5e-5,
+    with an error 140 times the one at tol = 1e-14)."""
+    model = cart_three_arms()
+    rel, rel_dot = np.array([0.1, 2.0, -2.4, 0.3]), np.array([0.2, -0.5, 0.8, 1.5])
+    eps = 1e-7
+    J = np.array([(cart_three_arms_absolute(*(rel + eps * e)) - cart_three_arms_absolute(*(rel - eps * e)))
+                  / (2 * eps) for e in np.eye(4)]).T
+    q0, v0, u = cart_three_arms_absolute(*rel), J @ rel_dot, np.array([3.0, 2.0, -1.0])
+    theta8 = {}
+    for h in (1e-4, 5e-5, 2.5e-5, 1.25e-5):
+        for tol in (1e-10, 1e-14):
+            sim = umdms.simulate(model, q0, v0, 0.0, 0.1, h, lambda t: u, tol=tol)
+            theta8[h, tol] = sim.q[-1, 13]
+        assert abs(theta8[h, 1e-10] - theta8[h, 1e-14]) < 1e-9
+    e = [abs(theta8[h, 1e-14] - theta8[1.25e-5, 1e-14]) for h in (1e-4, 5e-5, 2.5e-5)]
+    assert 3.0 < e[0] / e[1] < 5.5 and 2.5 < e[1] / e[2] < 5.5  # Richardson against h = 1.25e-5: 4.67, 4

@@ -172,15 +172,17 @@ def test_a_failing_solve_reports_honestly():
 @pytest.mark.parametrize("N", [40, 320])
 def test_full_steps_and_the_filter_line_search_reach_the_same_solution(N):
     """line_search="auto" takes full steps; Ipopt's filter takes its own path (more iterations at N = 320)
-    to the same optimum. The objective agrees to the solver tolerance; β agrees to 1e-3 of its peak only,
-    because the optimum is flat along the slow decay of β into the pre-actuation phase (β(t0) differs
-    by 4e-5 rad at N = 320 while J agrees to 1e-11)."""
-    auto = umdms.solve_dms(PROBLEM, N=N, M=5, threads=2, progress=False, tol=1e-9)
-    filt = umdms.solve_dms(PROBLEM, N=N, M=5, threads=2, progress=False, tol=1e-9, line_search="filter")
+    to the same optimum at the default tolerance: J to 1e-7, β to 1e-3 of its peak (the optimum is flat
+    along the slow decay of β into the pre-actuation phase), both within the dense output bound.
+    (At tol = 1e-9 the filter path stops "acceptable" at N = 320 with inputs that oscillate from node
+    to node: outputs at the nodes and ∫β² over the nodes do not see that direction.)"""
+    auto = umdms.solve_dms(PROBLEM, N=N, M=5, threads=2, progress=False)
+    filt = umdms.solve_dms(PROBLEM, N=N, M=5, threads=2, progress=False, line_search="filter")
     assert auto.success and filt.success and "full steps failed" not in auto.message
     assert auto.iterations <= filt.iterations
     assert np.max(np.abs(auto.internal - filt.internal)) < 1e-3 * np.max(np.abs(filt.internal))
     assert abs(auto.objective - filt.objective) < 1e-7 * filt.objective
+    assert max(auto.output_error()["dense_max"], filt.output_error()["dense_max"]) < 1e-4
 
 
 @pytest.mark.parametrize("kwargs, error, match", [

@@ -98,7 +98,11 @@ StepReport step(const Model& model, GeneralizedAlphaWorkspace& ws, const General
         (c_m * d.M.diagonal() + c_c * d.Ct.diagonal() + bh2 * d.Kt.diagonal()).cwiseAbs().maxCoeff(), 1e-300);
     rep.residual = std::max(inf_norm(ws.rhs.head(r)) / sscale, inf_norm(ws.rhs.tail(m)));
     if (!std::isfinite(rep.residual)) return rep;
-    const bool converged = rep.residual <= opt.tol;
+    // The predictor is never accepted as the solution: the residual is in length units (βh² r), so
+    // at small h a predictor within tol can still be off by tol/(βh²) in acceleration, and those
+    // steps add up (h = 2.5e-5 s: 6.7e-6 rad after 0.3 s instead of 4.8e-8). One Newton correction
+    // from the predictor makes the residual quadratically small.
+    const bool converged = rep.residual <= opt.tol && rep.iterations > 0;
     if (converged && !tangent_at_solution) break;
     if (!converged && rep.iterations >= opt.max_iter) return rep;
 
