@@ -175,6 +175,8 @@ def main() -> None:
     ap.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS)
     ap.add_argument("--max-casadi-seconds", type=float, default=60.0,
                     help="skip a CasADi variant at larger N once one of its solves took longer than this")
+    ap.add_argument("--equal-accuracy-max-N", type=int, default=320,
+                    help="run the equal-accuracy umdms rows (up to 16 × M) only up to this N")
     ap.add_argument("--json")
     args = ap.parse_args()
 
@@ -229,7 +231,7 @@ def main() -> None:
         # Equal accuracy: RK4 is fourth order, generalized-α second order, so at the same h CasADi's
         # solution is the more accurate one. umdms with more steps per interval until it is as accurate.
         casadi_rows = [r for r in rows if r["N"] == N and r["method"] != "umdms" and r["success"]]
-        if casadi_rows:
+        if casadi_rows and N <= args.equal_accuracy_max_N:
             target = min(r["dense_error"] for r in casadi_rows)
             fastest = min(r["seconds"] for r in casadi_rows)
             for k in (2, 4, 8, 16):

@@ -72,8 +72,11 @@ def _check_options(ipopt_options: Optional[Mapping[str, Any]]) -> dict[str, Any]
 
 
 def check_solver_args(rho_inf: Any, tol: Any, max_iter: Any, initial_guess: Any,
-                      ipopt_options: Optional[Mapping[str, Any]]) -> tuple[float, float, int, dict[str, Any]]:
+                      ipopt_options: Optional[Mapping[str, Any]], line_search: Any = "auto"
+                      ) -> tuple[float, float, int, dict[str, Any]]:
     """The arguments solve_dms and solve_dt share, checked: (rho_inf, tol, max_iter, ipopt options)."""
+    if line_search not in LINE_SEARCH:
+        raise ValueError(f"line_search must be one of {sorted(LINE_SEARCH)}, got {line_search!r}")
     rho = finite_number(rho_inf, "rho_inf")
     if not 0.0 <= rho <= 1.0:
         raise ValueError(f"rho_inf must lie in [0, 1], got {rho}")
@@ -137,24 +140,43 @@ class _Driver:
         return True
 
 
+class IpoptRun:
+    """What run_ipopt returns: Ipopt's status, x, objective and message, the driver of the last attempt
+    (history, iterates), the options used, and the evaluation time and count over all attempts."""
+
+    def __init__(self, status: int, x: np.ndarray, objective: float, message: str, driver: "_Driver",
+                 settings: dict[str, Any], eval_time: float, evaluations: int) -> None:
+        self.status, self.x, self.objective, self.message = status, x, objective, message
+        self.driver, self.settings, self.eval_time, self.evaluations = driver, settings, eval_time, evaluations
+
+
 def run_ipopt(nlp: Any, x0: np.ndarray, n_blocks: int, block: int, internal: np.ndarray, r: int, tol: float,
-              max_iter: int, options: Mapping[str, Any], progress: bool, banner: str
-              ) -> tuple[int, np.ndarray, float, str, "_Driver", dict[str, Any]]:
+              max_iter: int, options: Mapping[str, Any], progress: bool, banner: str, line_search: str = "auto",
+              label: str = "umdms") -> IpoptRun:
     """Ipopt on an NLP object with evaluate(x, with_jacobian), jacobian_structure(), n_variables and
-    n_constraints; x is n_blocks blocks of `block` values starting with q (r). Returns (status, x,
-    objective, message, driver with history and timings, the options used)."""
-    driver = _Driver(nlp, progress, internal, n_blocks - 1, block, r)
-    settings = {"sb": "yes", "print_level": 0, "tol": tol, "constr_viol_tol": tol, "max_iter": max_iter,
-                **DEFAULT_IPOPT_OPTIONS, **_FIXED_OPTIONS, **options}
-    if progress:
-        print(banner, flush=True)
-    driver.t_start = time.perf_counter()
+    n_constraints; x is n_blocks blocks of `block` values starting with q (r). ``line_search`` (see
+    LINE_SEARCH): with "auto" a failed full-step solve is repeated from x0 with Ipopt's filter."""
     rows, cols = nlp.jacobian_structure()
-    status, x, f_opt, message = _ipopt.solve(nlp.n_variables, nlp.n_constraints, rows, cols, driver.evaluate, x0,
-                                             settings, driver.intermediate)
-    if driver.failures:
-        message += f" ({driver.failures} evaluations failed; last: {driver.last_failure})"
-    return status, x, f_opt, message, driver, settings
+    eval_time, evaluations, notes = 0.0, 0, []
+    for attempt, extra in enumerate(LINE_SEARCH[line_search]):
+        if attempt:
+            notes.append(f"full steps failed ({message}); solved again with Ipopt's filter line search")
+            if progress:
+                print(f"{label}: {notes[-1]}", flush=True)
+        driver = _Driver(nlp, progress, internal, n_blocks - 1, block, r)
+        settings = {"sb": "yes", "print_level": 0, "tol": tol, "constr_viol_tol": tol, "max_iter": max_iter,
+                    **DEFAULT_IPOPT_OPTIONS, **extra, **_FIXED_OPTIONS, **options}
+        if progress:
+            print(banner, flush=True)
+        driver.t_start = time.perf_counter()
+        status, x, f_opt, message = _ipopt.solve(nlp.n_variables, nlp.n_constraints, rows, cols, driver.evaluate,
+                                                 x0, settings, driver.intermediate)
+        if driver.failures:
+            message += f" ({driver.failures} evaluations failed; last: {driver.last_failure})"
+        eval_time, evaluations = eval_time + driver.eval_time, evaluations + driver.evaluations
+        if status in (0, 1):
+            break
+    return IpoptRun(status, x, f_opt, "; ".join([*notes, message]), driver, settings, eval_time, evaluations)
 
 
 def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf: float = 0.8,
@@ -178,14 +200,13 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")
     N, M = positive_int(N, "N"), positive_int(M, "M")
-    rho, tol, max_iter, options = check_solver_args(rho_inf, tol, max_iter, initial_guess, ipopt_options)
+    rho, tol, max_iter, options = check_solver_args(rho_inf, tol, max_iter, initial_guess, ipopt_options,
+                                                    line_search)
     threads = default_threads() if threads is None else positive_int(threads, "threads")
     newton_tol = finite_number(newton_tol, "newton_tol")
     if newton_tol <= 0:
         raise ValueError("newton_tol must be > 0")
     newton_max_iter = positive_int(newton_max_iter, "newton_max_iter")
-    if line_search not in LINE_SEARCH:
-        raise ValueError(f"line_search must be one of {sorted(LINE_SEARCH)}, got {line_search!r}")
 
     t_total = time.perf_counter()
     model = problem.model
@@ -207,18 +228,11 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
                             True, Y_nodes, problem.objective_terms(N, rigid.q))
     banner = (f"umdms DMS: N = {N}, M = {M}, h = {nlp.step:.4g} s, rho_inf = {rho}, threads = {threads}, "
               f"{nlp.n_variables} variables, {nlp.n_constraints} constraints")
-    eval_time, evaluations, notes = 0.0, 0, []
-    for attempt, extra in enumerate(LINE_SEARCH[line_search]):
-        if attempt:
-            notes.append(f"full steps failed ({message}); solved again with Ipopt's filter line search")
-            if progress:
-                print(f"umdms DMS: {notes[-1]}", flush=True)
-        status, x, f_opt, message, driver, settings = run_ipopt(nlp, x0, N + 1, nx, problem.internal, r, tol,
-                                                                max_iter, {**extra, **options}, progress, banner)
-        eval_time, evaluations = eval_time + driver.eval_time, evaluations + driver.evaluations
-        if status in (0, 1):
-            break
-    message = "; ".join([*notes, message])
+    run = run_ipopt(nlp, x0, N + 1, nx, problem.internal, r, tol, max_iter, options, progress, banner,
+                    line_search, "umdms DMS")
+    status, x, f_opt, message, driver, settings = (run.status, run.x, run.objective, run.message, run.driver,
+                                                   run.settings)
+    eval_time, evaluations = run.eval_time, run.evaluations
     f0 = nlp.objective(x0)[0]
     success = status in (0, 1)
 

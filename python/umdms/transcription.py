@@ -24,17 +24,19 @@ __all__ = ["solve_dt"]
 
 def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8, tol: float = 1e-6,
              max_iter: int = 200, initial_guess: str = "rigid", progress: bool = True,
-             ipopt_options: Optional[Mapping[str, Any]] = None) -> Solution:
+             ipopt_options: Optional[Mapping[str, Any]] = None, line_search: str = "filter") -> Solution:
     """Feedforward inputs by direct transcription with N generalized-α steps (h = (tf − t0)/N).
 
     Compare with :func:`umdms.solve_dms` on the same time grid: DT with N steps against DMS with N/M
     intervals of M steps. Returns a :class:`Solution` (method "dt") whose node and dense arrays are the
-    step values; a failed solve has ``success = False`` and Ipopt's message.
+    step values; a failed solve has ``success = False`` and Ipopt's message. ``line_search`` as for
+    :func:`umdms.solve_dms`.
     """
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")
     N = positive_int(N, "N")
-    rho, tol, max_iter, options = check_solver_args(rho_inf, tol, max_iter, initial_guess, ipopt_options)
+    rho, tol, max_iter, options = check_solver_args(rho_inf, tol, max_iter, initial_guess, ipopt_options,
+                                                    line_search)
 
     t_total = time.perf_counter()
     model = problem.model
@@ -55,15 +57,17 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
     nz = nlp.step_size
     banner = (f"umdms DT: N = {N} steps, h = {h:.4g} s, rho_inf = {rho}, {nlp.n_variables} variables, "
               f"{nlp.n_constraints} constraints, {nlp.n_nonzeros} Jacobian entries")
-    status, x, f_opt, message, driver, settings = run_ipopt(nlp, x0, N + 1, nz, problem.internal, r, tol, max_iter,
-                                                            options, progress, banner)
+    run = run_ipopt(nlp, x0, N + 1, nz, problem.internal, r, tol, max_iter, options, progress, banner,
+                    line_search, "umdms DT")
+    status, x, f_opt, message, driver, settings = (run.status, run.x, run.objective, run.message, run.driver,
+                                                   run.settings)
     success = status in (0, 1)
     Z = np.asarray(x).reshape(N + 1, nz)
     q, vv, lam, u = Z[:, :r], Z[:, r:2 * r], Z[:, 4 * r:4 * r + m], Z[:, 4 * r + m:]
     y = _core.outputs(model.core, q)
     total = time.perf_counter() - t_total
-    timings = {"total": total, "evaluation": driver.eval_time, "initial_guess": t_guess, "dense": 0.0,
-               "solver": max(0.0, total - driver.eval_time - t_guess), "evaluations": driver.evaluations}
+    timings = {"total": total, "evaluation": run.eval_time, "initial_guess": t_guess, "dense": 0.0,
+               "solver": max(0.0, total - run.eval_time - t_guess), "evaluations": run.evaluations}
     iterations = int(driver.history[-1]["iteration"]) if driver.history else 0
     iterates = np.array(driver.iterates) if driver.iterates else np.zeros((0, N + 1))
     sol = Solution(model=model, method="dt", t_nodes=t, q_nodes=q.copy(), v_nodes=vv.copy(), u_nodes=u.copy(), t=t,
@@ -72,7 +76,8 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
                    status=status, message=message, iterations=iterations, objective=f_opt, history=driver.history,
                    internal_iterates=iterates, timings=timings,
                    settings={"N": N, "M": 1, "rho_inf": rho, "tol": tol, "max_iter": max_iter, "h": h,
-                             "initial_guess": initial_guess, "t0": problem.t0, "tf": problem.tf,
+                             "initial_guess": initial_guess, "line_search": line_search, "t0": problem.t0,
+                             "tf": problem.tf,
                              "initial_objective": float(nlp.objective(x0)[0]), "ipopt_options": settings})
     if progress:
         print(f"umdms DT: {'success' if success else 'FAILED'} ({message}) after {iterations} iterations, "
