@@ -19,7 +19,13 @@ from .problem import InverseDynamicsProblem
 from .shooting import check_solver_args, rigid_motion, run_ipopt
 from .solution import Solution
 
-__all__ = ["solve_dt"]
+__all__ = ["solve_dt", "DT_IPOPT_OPTIONS"]
+
+# MUMPS's pivot threshold (Ipopt's default 1e-6) down to 1e-8: the DT KKT matrix has a limited-memory
+# (1,1) block with tiny curvature, and at 1e-6 MUMPS delays so many pivots that a factorization costs
+# ~10× its fill: 180 steps 12.3 s → 5.7 s, 270 steps 25 s → 7.7 s, same iterates to the tolerance.
+# No effect on DMS. Overridden by ipopt_options.
+DT_IPOPT_OPTIONS = {"mumps_pivtol": 1e-8}
 
 
 def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8, tol: float = 1e-6,
@@ -57,8 +63,8 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
     nz = nlp.step_size
     banner = (f"umdms DT: N = {N} steps, h = {h:.4g} s, rho_inf = {rho}, {nlp.n_variables} variables, "
               f"{nlp.n_constraints} constraints, {nlp.n_nonzeros} Jacobian entries")
-    run = run_ipopt(nlp, x0, N + 1, nz, problem.internal, r, tol, max_iter, options, progress, banner,
-                    line_search, "umdms DT")
+    run = run_ipopt(nlp, x0, N + 1, nz, problem.internal, r, tol, max_iter, {**DT_IPOPT_OPTIONS, **options},
+                    progress, banner, line_search, "umdms DT")
     status, x, f_opt, message, driver, settings = (run.status, run.x, run.objective, run.message, run.driver,
                                                    run.settings)
     success = status in (0, 1)
