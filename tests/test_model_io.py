@@ -70,3 +70,27 @@ def test_bad_text_names_the_line_and_reason(edit, reason):
     text = edit(cart_three_arms().core.to_text())
     with pytest.raises(ValueError, match=reason):
         _core.model_from_text(text)
+
+
+def test_the_benchmark_case_file_holds_the_model_and_the_nodes():
+    """bench/write_case.py writes what bench/cpp/case.hpp reads: the header, the model text, then the
+    settings, the node samples and the objective terms."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "bench" / "write_case.py"
+    spec = importlib.util.spec_from_file_location("write_case", path)
+    write_case = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(write_case)
+    lines = write_case.case_text(40, 0.8).splitlines()
+    assert lines[0] == "umdms-bench-case 1"
+    end = lines.index("end")
+    model = cart_three_arms()
+    assert "\n".join(lines[1:end + 1]) + "\n" == model.core.to_text()
+    rest = lines[end + 1:]
+    assert rest[0].split() == ["name", "cart_three_arms"]
+    assert rest[5].split()[:3] == ["nodes", "41", str(model.n_outputs)]
+    samples = np.array([[float(v) for v in line.split()] for line in rest[6:6 + 41]])
+    assert samples.shape == (41, 1 + 2 * model.n_outputs)
+    np.testing.assert_allclose(samples[:, 0], np.linspace(0.0, 2.0, 41), atol=1e-15)
+    assert rest[6 + 41].split() == ["terms", "1"]
