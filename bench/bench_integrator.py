@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 import umdms
-from umdms.examples import cart_three_arms, cart_three_arms_absolute
+from umdms.examples import cart_three_arms, cart_three_arms_absolute, cart_three_arms_absolute_velocity
 
 
 def median_time(fn, repeats: int) -> float:
@@ -39,9 +39,7 @@ def main() -> None:
     model = cart_three_arms()
     rel, rel_dot = np.array([0.0, 2.0, -2.4, 0.2]), np.array([0.3, -1.0, 0.5, 2.0])
     q0 = cart_three_arms_absolute(*rel)
-    eps = 1e-7
-    v0 = np.array([(cart_three_arms_absolute(*(rel + eps * e)) - cart_three_arms_absolute(*(rel - eps * e))) / (2 * eps)
-                   for e in np.eye(4)]).T @ rel_dot
+    v0 = cart_three_arms_absolute_velocity(rel, rel_dot)
     u0, u1 = np.array([5.0, 2.0, 1.0]), np.array([-3.0, 4.0, -1.0])
 
     def run(sens: bool):

@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import statistics
 import time
 
@@ -45,7 +44,8 @@ except ImportError as exc:  # pragma: no cover - depends on the environment
 from scipy.integrate import solve_ivp
 
 import umdms
-from umdms.examples import cart_three_arms_data, cart_three_arms_problem, cart_three_arms_relative
+from umdms.examples import (cart_three_arms_absolute, cart_three_arms_absolute_velocity, cart_three_arms_data,
+                            cart_three_arms_problem, cart_three_arms_relative)
 from umdms.shooting import default_threads, rigid_motion
 
 VARIANTS = ("rk4-lbfgs", "rk4-lbfgs-map", "rk4-exact-map", "collocation-lbfgs-map")
@@ -89,7 +89,7 @@ def build(variant, problem, f, yfun, N, M, threads):
     t0, tf = problem.t0, problem.tf
     H = (tf - t0) / N
     h = H / M
-    X0, U0, U1, tau0 = ca.MX.sym("X0", 8), ca.MX.sym("U0", 3), ca.MX.sym("U1", 3), ca.MX.sym("tau")
+    X0, U0, U1 = ca.MX.sym("X0", 8), ca.MX.sym("U0", 3), ca.MX.sym("U1", 3)
     if variant.startswith("rk4"):
         X = X0
         for j in range(M):  # u linear over the interval, sampled at the RK4 stage times
@@ -151,17 +151,13 @@ def reference_error(f, yfun, problem, t_nodes, x0, U):
 
 def check_models(f, model):
     """Both models from the same relative state with the same constant inputs over 0.3 s."""
-    from umdms.examples import cart_three_arms_absolute
-
     rel, rel_dot, u = np.array([0.1, 2.0, -2.4, 0.3]), np.array([0.2, -0.5, 0.8, 1.5]), np.array([3.0, 2.0, -1.0])
-    eps = 1e-7
-    Jq = np.array([(cart_three_arms_absolute(*(rel + eps * e)) - cart_three_arms_absolute(*(rel - eps * e))) / (2 * eps)
-                   for e in np.eye(4)]).T
+    q0, v0 = cart_three_arms_absolute(*rel), cart_three_arms_absolute_velocity(rel, rel_dot)
     ref = solve_ivp(lambda t, x: np.asarray(f(x, u)).ravel(), (0, 0.3), np.concatenate([rel, rel_dot]),
                     method="DOP853", rtol=1e-12, atol=1e-12)
     out = []
     for h in (1e-4, 5e-5):  # the difference falls like h²: the models agree, what is left is generalized-α's error
-        sim = umdms.simulate(model, cart_three_arms_absolute(*rel), Jq @ rel_dot, 0.0, 0.3, h, lambda t: u, tol=1e-12)
+        sim = umdms.simulate(model, q0, v0, 0.0, 0.3, h, lambda t: u, tol=1e-12)
         out.append(float(np.max(np.abs(cart_three_arms_relative(sim.q[-1]) - ref.y[:4, -1]))))
     return out
 

@@ -20,10 +20,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 import umdms
-from umdms import objective as obj
-from umdms import trajectory as tr
 from umdms.examples import cart_three_arms_problem
-from umdms.examples.cart_three_arms import BETA, PATH_CENTRE, PATH_RADIUS
 
 T1 = 1
 TIGHT = {"tol": 1e-9, "constr_viol_tol": 1e-6}  # the optimum is flat in the internal state at t0
@@ -90,10 +87,7 @@ def main() -> None:
     # 3. phase lengths
     print("3. pre/post-actuation phase [s] -> max |beta_DMS - beta_SI| / max |beta_SI|")
     for phase in (0.1, 0.2, 0.4):
-        traj = tr.Stack(tr.Constant([0.0]), tr.PathTrajectory(tr.CircularArc(PATH_CENTRE, PATH_RADIUS, np.pi, 0.0),
-                                                              tr.RestToRest(phase, phase + 1.5)))
-        prob = umdms.InverseDynamicsProblem(problem.model, traj, 0.0, 1.5 + 2 * phase, obj.internal(BETA),
-                                            internal=BETA)
+        prob = cart_three_arms_problem(model=problem.model, phase=phase)
         N = int(round((1.5 + 2 * phase) / 0.025))
         d = umdms.solve_dms(prob, N=N, M=3, threads=args.threads, progress=False, ipopt_options=TIGHT)
         s = umdms.solve_stable_inversion(prob, N=3 * N, progress=False)

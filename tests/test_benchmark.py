@@ -100,3 +100,29 @@ def test_model_spec_round_trip_rebuilds_an_equal_model(model, q0):
     a, b = model.evaluate(q0, np.ones(16)), again.evaluate(q0, np.ones(16))
     for n in ("M", "g", "Kt", "Phi", "B", "y", "D", "A"):
         assert np.array_equal(getattr(a, n), getattr(b, n)), n
+
+
+def test_absolute_velocity_is_the_rate_of_the_absolute_configuration():
+    """cart_three_arms_absolute_velocity against central differences of cart_three_arms_absolute."""
+    from umdms.examples import cart_three_arms_absolute, cart_three_arms_absolute_velocity
+
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        rel, rate = rng.uniform(-2, 2, 4), rng.uniform(-2, 2, 4)
+        eps = 1e-6
+        fd = (cart_three_arms_absolute(*(rel + eps * rate)) - cart_three_arms_absolute(*(rel - eps * rate))) / (2 * eps)
+        np.testing.assert_allclose(cart_three_arms_absolute_velocity(rel, rate), fd, rtol=0, atol=1e-8)
+
+
+def test_problem_with_other_phase_lengths():
+    from umdms.examples import cart_three_arms_problem
+
+    p = cart_three_arms_problem(phase=0.4)
+    assert p.t0 == 0.0 and p.tf == pytest.approx(2.3, abs=1e-15)
+    Y, Yd, _ = p.trajectory.evaluate(np.array([0.0, 0.4, 1.9, 2.3]))
+    np.testing.assert_allclose(Y[0], Y[1])  # at rest through the pre-actuation phase
+    np.testing.assert_allclose(Y[2], Y[3])  # and the post-actuation phase
+    assert np.all(Yd == 0.0)
+    assert np.max(np.abs(p.trajectory.evaluate(np.array([1.15]))[1])) > 0.1  # moving in between
+    with pytest.raises(ValueError, match="phase must be >= 0"):
+        cart_three_arms_problem(phase=-0.1)

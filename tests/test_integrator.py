@@ -7,7 +7,8 @@ from scipy.integrate import solve_ivp
 
 import umdms
 from umdms import _core, fixed
-from umdms.examples import cart_three_arms, cart_three_arms_absolute, cart_three_arms_initial_configuration
+from umdms.examples import (cart_three_arms, cart_three_arms_absolute, cart_three_arms_absolute_velocity,
+                            cart_three_arms_initial_configuration)
 
 RHOS = (0.0, 0.5, 0.8, 1.0)
 M_P, LC, J_P, G = 1.3, 0.45, 0.08, 9.81  # pendulum: mass, com distance, inertia about the com, gravity
@@ -245,10 +246,8 @@ def test_small_steps_stay_second_order_whatever_the_newton_tolerance():
     with an error 140 times the one at tol = 1e-14)."""
     model = cart_three_arms()
     rel, rel_dot = np.array([0.1, 2.0, -2.4, 0.3]), np.array([0.2, -0.5, 0.8, 1.5])
-    eps = 1e-7
-    J = np.array([(cart_three_arms_absolute(*(rel + eps * e)) - cart_three_arms_absolute(*(rel - eps * e)))
-                  / (2 * eps) for e in np.eye(4)]).T
-    q0, v0, u = cart_three_arms_absolute(*rel), J @ rel_dot, np.array([3.0, 2.0, -1.0])
+    q0, v0 = cart_three_arms_absolute(*rel), cart_three_arms_absolute_velocity(rel, rel_dot)
+    u = np.array([3.0, 2.0, -1.0])
     theta8 = {}
     for h in (1e-4, 5e-5, 2.5e-5, 1.25e-5):
         for tol in (1e-10, 1e-14):

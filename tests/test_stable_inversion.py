@@ -8,7 +8,6 @@ import umdms
 from umdms import objective as obj
 from umdms import trajectory as tr
 from umdms.examples import cart_three_arms_problem
-from umdms.examples.cart_three_arms import BETA, PATH_CENTRE, PATH_RADIUS
 from umdms.stable_inversion import solve_stable_inversion
 
 PROBLEM = cart_three_arms_problem()
@@ -51,10 +50,7 @@ def test_dms_agrees_with_stable_inversion_on_the_same_step(si_360):
 def test_longer_pre_and_post_actuation_bring_dms_closer_to_stable_inversion():
     devs = []
     for phase in (0.1, 0.2, 0.4):
-        traj = tr.Stack(tr.Constant([0.0]), tr.PathTrajectory(tr.CircularArc(PATH_CENTRE, PATH_RADIUS, np.pi, 0.0),
-                                                              tr.RestToRest(phase, phase + 1.5)))
-        problem = umdms.InverseDynamicsProblem(PROBLEM.model, traj, 0.0, 1.5 + 2 * phase, obj.internal(BETA),
-                                               internal=BETA)
+        problem = cart_three_arms_problem(model=PROBLEM.model, phase=phase)
         N = int(round((1.5 + 2 * phase) / 0.025))
         dms = umdms.solve_dms(problem, N=N, M=3, threads=2, progress=False,
                               ipopt_options={"tol": 1e-9, "constr_viol_tol": 1e-6})

@@ -41,7 +41,7 @@ inline Case read_case(const std::string& path) {
   Case c;
   std::string version;
   expect("umdms-bench-case");
-  std::getline(in, version);
+  if (!(in >> version) || version != "1") throw std::runtime_error(path + ": not a version 1 case file");
   c.model = std::make_shared<Model>(read_model(in));
   const Index r = c.model->nq(), ny = c.model->n_outputs(), nx = 2 * r + c.model->n_inputs();
   expect("name");

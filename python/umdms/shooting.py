@@ -4,6 +4,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from dataclasses import dataclass
 from typing import Any, Mapping, Optional
 
 import numpy as np
@@ -27,7 +28,7 @@ DEFAULT_IPOPT_OPTIONS = {"mumps_permuting_scaling": 0, "mumps_scaling": 0, "mump
                          "constr_mult_init_max": 0.0}
 # line_search="auto": full quasi-Newton steps first. On the benchmark (M = 5) Ipopt's filter rejects
 # the first steps, whose constraint violation grows before it collapses, and backtracks: N = 320 took
-# 7 iterations and 17 evaluations, N = 640 19 and 105; full steps take 4/5, 5/6 (N = 1280: 16/17),
+# 7 iterations and 17 evaluations, N = 640 14 and 75; full steps take 4/5, 5/6 (N = 1280: 16/17),
 # and 4 to 13 for M = 1 … 10. Should full steps fail, the solve restarts with the filter.
 LINE_SEARCH = {"auto": ({"accept_every_trial_step": "yes"}, {}), "none": ({"accept_every_trial_step": "yes"},),
                "filter": ({},)}
@@ -140,14 +141,19 @@ class _Driver:
         return True
 
 
+@dataclass
 class IpoptRun:
     """What run_ipopt returns: Ipopt's status, x, objective and message, the driver of the last attempt
     (history, iterates), the options used, and the evaluation time and count over all attempts."""
 
-    def __init__(self, status: int, x: np.ndarray, objective: float, message: str, driver: "_Driver",
-                 settings: dict[str, Any], eval_time: float, evaluations: int) -> None:
-        self.status, self.x, self.objective, self.message = status, x, objective, message
-        self.driver, self.settings, self.eval_time, self.evaluations = driver, settings, eval_time, evaluations
+    status: int
+    x: np.ndarray
+    objective: float
+    message: str
+    driver: _Driver
+    settings: dict[str, Any]
+    eval_time: float
+    evaluations: int
 
 
 def run_ipopt(nlp: Any, x0: np.ndarray, n_blocks: int, block: int, internal: np.ndarray, r: int, tol: float,
@@ -157,7 +163,7 @@ def run_ipopt(nlp: Any, x0: np.ndarray, n_blocks: int, block: int, internal: np.
     n_constraints; x is n_blocks blocks of `block` values starting with q (r). ``line_search`` (see
     LINE_SEARCH): with "auto" a failed full-step solve is repeated from x0 with Ipopt's filter."""
     rows, cols = nlp.jacobian_structure()
-    eval_time, evaluations, notes = 0.0, 0, []
+    eval_time, evaluations, notes, message = 0.0, 0, [], ""
     for attempt, extra in enumerate(LINE_SEARCH[line_search]):
         if attempt:
             notes.append(f"full steps failed ({message}); solved again with Ipopt's filter line search")
@@ -230,11 +236,9 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
               f"{nlp.n_variables} variables, {nlp.n_constraints} constraints")
     run = run_ipopt(nlp, x0, N + 1, nx, problem.internal, r, tol, max_iter, options, progress, banner,
                     line_search, "umdms DMS")
-    status, x, f_opt, message, driver, settings = (run.status, run.x, run.objective, run.message, run.driver,
-                                                   run.settings)
-    eval_time, evaluations = run.eval_time, run.evaluations
+    x, message, driver = run.x, run.message, run.driver
     f0 = nlp.objective(x0)[0]
-    success = status in (0, 1)
+    success = run.status in (0, 1)
 
     t_dense = time.perf_counter()
     dense = nlp.dense(np.asarray(x))
@@ -247,20 +251,20 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     y = _core.outputs(model.core, dense["q"])
     t_dense = time.perf_counter() - t_dense
     total = time.perf_counter() - t_total
-    timings = {"total": total, "evaluation": eval_time, "initial_guess": t_guess, "dense": t_dense,
-               "solver": max(0.0, total - eval_time - t_guess - t_dense), "evaluations": evaluations}
+    timings = {"total": total, "evaluation": run.eval_time, "initial_guess": t_guess, "dense": t_dense,
+               "solver": max(0.0, total - run.eval_time - t_guess - t_dense), "evaluations": run.evaluations}
     iterations = int(driver.history[-1]["iteration"]) if driver.history else 0
     iterates = np.array(driver.iterates) if driver.iterates else np.zeros((0, N + 1))
     sol = Solution(model=model, method="dms", t_nodes=t_nodes, q_nodes=X[:, :r].copy(), v_nodes=X[:, r:2 * r].copy(),
                    u_nodes=X[:, 2 * r:].copy(), t=t, q=dense["q"], v=dense["v"], u=u_dense, lam=dense["lam"], y=y,
                    y_desired=problem.trajectory(t), y_desired_nodes=Y_nodes,
                    internal_coefficients=problem.internal, internal_name=problem.internal_name, success=success,
-                   status=status, message=message, iterations=iterations, objective=f_opt,
+                   status=run.status, message=message, iterations=iterations, objective=run.objective,
                    history=driver.history, internal_iterates=iterates, timings=timings,
                    settings={"N": N, "M": M, "rho_inf": rho, "threads": threads, "tol": tol, "max_iter": max_iter,
                              "initial_guess": "warm_start" if warm_start is not None else initial_guess,
-                             "newton_tol": newton_tol, "line_search": line_search, "h": nlp.step, "t0": problem.t0, "tf": problem.tf,
-                             "initial_objective": float(f0), "ipopt_options": {k: v for k, v in settings.items()}})
+                             "newton_tol": newton_tol, "line_search": line_search, "h": nlp.step, "t0": problem.t0,
+                             "tf": problem.tf, "initial_objective": float(f0), "ipopt_options": dict(run.settings)})
     if progress:
         print(f"umdms DMS: {'success' if success else 'FAILED'} ({message}) after {iterations} iterations, "
               f"{total:.3f} s", flush=True)

@@ -65,10 +65,9 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
               f"{nlp.n_constraints} constraints, {nlp.n_nonzeros} Jacobian entries")
     run = run_ipopt(nlp, x0, N + 1, nz, problem.internal, r, tol, max_iter, {**DT_IPOPT_OPTIONS, **options},
                     progress, banner, line_search, "umdms DT")
-    status, x, f_opt, message, driver, settings = (run.status, run.x, run.objective, run.message, run.driver,
-                                                   run.settings)
-    success = status in (0, 1)
-    Z = np.asarray(x).reshape(N + 1, nz)
+    driver = run.driver
+    success = run.status in (0, 1)
+    Z = np.asarray(run.x).reshape(N + 1, nz)
     q, vv, lam, u = Z[:, :r], Z[:, r:2 * r], Z[:, 4 * r:4 * r + m], Z[:, 4 * r + m:]
     y = _core.outputs(model.core, q)
     total = time.perf_counter() - t_total
@@ -79,13 +78,14 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
     sol = Solution(model=model, method="dt", t_nodes=t, q_nodes=q.copy(), v_nodes=vv.copy(), u_nodes=u.copy(), t=t,
                    q=q.copy(), v=vv.copy(), u=u.copy(), lam=lam.copy(), y=y, y_desired=Y, y_desired_nodes=Y,
                    internal_coefficients=problem.internal, internal_name=problem.internal_name, success=success,
-                   status=status, message=message, iterations=iterations, objective=f_opt, history=driver.history,
+                   status=run.status, message=run.message, iterations=iterations, objective=run.objective,
+                   history=driver.history,
                    internal_iterates=iterates, timings=timings,
                    settings={"N": N, "M": 1, "rho_inf": rho, "tol": tol, "max_iter": max_iter, "h": h,
                              "initial_guess": initial_guess, "line_search": line_search, "t0": problem.t0,
-                             "tf": problem.tf,
-                             "initial_objective": float(nlp.objective(x0)[0]), "ipopt_options": settings})
+                             "tf": problem.tf, "initial_objective": float(nlp.objective(x0)[0]),
+                             "ipopt_options": run.settings})
     if progress:
-        print(f"umdms DT: {'success' if success else 'FAILED'} ({message}) after {iterations} iterations, "
+        print(f"umdms DT: {'success' if success else 'FAILED'} ({run.message}) after {iterations} iterations, "
               f"{total:.3f} s", flush=True)
     return sol

@@ -5,10 +5,12 @@ from .cart_three_arms import (
     cart_three_arms_initial_configuration,
     cart_three_arms_relative,
     cart_three_arms_absolute,
+    cart_three_arms_absolute_velocity,
     cart_three_arms_problem,
     cart_three_arms_trajectory,
 )
 
 __all__ = ["cart_three_arms", "cart_three_arms_data", "cart_three_arms_initial_configuration",
-           "cart_three_arms_relative", "cart_three_arms_absolute", "cart_three_arms_problem",
+           "cart_three_arms_relative", "cart_three_arms_absolute", "cart_three_arms_absolute_velocity",
+           "cart_three_arms_problem",
            "cart_three_arms_trajectory"]

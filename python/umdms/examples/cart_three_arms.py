@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from .. import problem as objectives
+from .._checks import finite_number
 from ..model import Model, ModelBuilder, fixed
 from ..problem import InverseDynamicsProblem
 from ..statics import static_equilibrium
@@ -47,6 +48,24 @@ def cart_three_arms_absolute(x: float, alpha1: float, alpha2: float, beta: float
     p6 = p3 + l2 * np.array([math.cos(th5), math.sin(th5)])
     p9 = p6 + l3 * np.array([math.cos(th8), math.sin(th8)])
     return np.array([x, *p2, th2, *p3, *p3, th5, *p6, *p6, th8, *p9])
+
+
+def cart_three_arms_absolute_velocity(relative: Any, relative_rate: Any,
+                                      data: dict[str, Any] | None = None) -> np.ndarray:
+    """Absolute velocities v (16,) of the relative configuration (x, α1, α2, β) moving with the
+    rates (ẋ, α̇1, α̇2, β̇): the time derivative of :func:`cart_three_arms_absolute`."""
+    data = cart_three_arms_data() if data is None else data
+    _, a1, a2, b = (float(v) for v in relative)
+    xd, a1d, a2d, bd = (float(v) for v in relative_rate)
+    l1, l2, l3 = (arm["length"] for arm in data["arms"])
+    th2, th5, th8 = a1, a1 + a2, a1 + a2 + b
+    w2, w5, w8 = a1d, a1d + a2d, a1d + a2d + bd
+    turn = lambda th, w, length: length * w * np.array([-math.sin(th), math.cos(th)])
+    p2 = np.array([xd, 0.0])
+    p3 = p2 + turn(th2, w2, l1)
+    p6 = p3 + turn(th5, w5, l2)
+    p9 = p6 + turn(th8, w8, l3)
+    return np.array([xd, *p2, w2, *p3, *p3, w5, *p6, *p6, w8, *p9])
 
 
 def cart_three_arms_relative(q: Any) -> np.ndarray:
@@ -124,12 +143,20 @@ def cart_three_arms_trajectory(data: dict[str, Any] | None = None) -> Stack:
 
 
 def cart_three_arms_problem(objective: str = "beta", data: dict[str, Any] | None = None,
-                            model: Model | None = None) -> InverseDynamicsProblem:
+                            model: Model | None = None, phase: float | None = None) -> InverseDynamicsProblem:
     """The benchmark task of the JSON: t0 = 0, tf = 2.0 (pre-actuation to t1 = 0.2, post from t2 = 1.7).
 
     objective: "beta" (J = ∫β², the JSON's), "beta_deviation" (∫(β − β_e)², needed with gravity).
+    phase: other pre- and post-actuation lengths [s] around the same motion (t2 − t1 of the JSON).
     """
     data = cart_three_arms_data() if data is None else data
+    if phase is not None:
+        phase = finite_number(phase, "phase")
+        if phase < 0:
+            raise ValueError(f"phase must be >= 0, got {phase}")
+        task = data["task"]
+        motion = task["t2"] - task["t1"]
+        data = {**data, "task": {**task, "t0": 0.0, "t1": phase, "t2": phase + motion, "tf": motion + 2 * phase}}
     model = cart_three_arms(data) if model is None else model
     terms = {"beta": objectives.internal(BETA), "beta_deviation": objectives.internal_deviation(BETA)}
     if objective not in terms:
