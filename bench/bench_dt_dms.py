@@ -1,61 +1,97 @@
 """Solve time of direct transcription against DMS serial and DMS parallel on the same time grid
-(paper Fig. 11): N shooting intervals of M = 3 steps for DMS, 3N steps for DT. Prints a table and,
-with --plot FILE, draws it.
+(paper Fig. 11): N shooting intervals of M = 3 steps for DMS, 3N steps for DT. Prints a table; with
+--csv FILE writes its numbers, with --plot FILE draws it. DT is one solve per N (minutes from N = 180
+on), DMS the median of --repeats solves. `bench/reproduce.py fig11` runs the same measurement.
 
-    python bench/bench_dt_dms.py [--N 30 60 90 120] [--threads 2] [--plot fig11.png]
+    python bench/bench_dt_dms.py [--N 30 60 120 180 240 300] [--threads 2] [--csv F] [--plot F]
 """
 from __future__ import annotations
 
 import argparse
+import csv
+import io
+import statistics
 import time
 
 import umdms
+from umdms._io import atomic_write
 from umdms.examples import cart_three_arms_problem
 
+COLUMNS = ["N", "dt_steps", "dt_seconds", "dt_iterations", "dt_status", "dms_serial_seconds",
+           "dms_serial_iterations", "dms_parallel_seconds", "dms_parallel_iterations"]
 
-def timed(fn):
+
+def _timed(fn):
     t0 = time.perf_counter()
     sol = fn()
     return time.perf_counter() - t0, sol
 
 
+def measure(problem, Ns, M=3, threads=2, repeats=1) -> list[dict]:
+    """One row per N (keys: COLUMNS), printed as it is measured. A failed solve is flagged, not hidden."""
+    umdms.solve_dms(problem, N=10, M=M, threads=1, progress=False)  # warm-up
+    print(f"{'N':>5s} {'DT steps':>9s} {'DT [s]':>8s} {'it':>4s} {'DMS 1 thr [s]':>14s} {'it':>4s} "
+          f"{f'DMS {threads} thr [s]':>14s} {'it':>4s} {'DT/DMS-par':>11s}", flush=True)
+    rows = []
+    for N in Ns:
+        t_dt, dt = _timed(lambda: umdms.solve_dt(problem, N=M * N, progress=False))
+        serial = [_timed(lambda: umdms.solve_dms(problem, N=N, M=M, threads=1, progress=False)) for _ in range(repeats)]
+        par = [_timed(lambda: umdms.solve_dms(problem, N=N, M=M, threads=threads, progress=False))
+               for _ in range(repeats)]
+        t_s, t_p = statistics.median(t for t, _ in serial), statistics.median(t for t, _ in par)
+        s1, sp = serial[0][1], par[0][1]
+        row = dict(zip(COLUMNS, [N, M * N, t_dt, dt.iterations, dt.status, t_s, s1.iterations, t_p, sp.iterations]))
+        rows.append(row)
+        flag = "" if all(s.success for s in (dt, s1, sp)) else "  (a solve FAILED)"
+        flag += "  (DT: Ipopt's acceptable level)" if dt.status == 1 else ""
+        print(f"{N:5d} {M * N:9d} {t_dt:8.2f} {dt.iterations:4d} {t_s:14.3f} {s1.iterations:4d} {t_p:14.3f} "
+              f"{sp.iterations:4d} {t_dt / t_p:11.0f}{flag}", flush=True)
+    return rows
+
+
+def write_csv(rows: list[dict], path) -> None:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, COLUMNS)
+    w.writeheader()
+    w.writerows(rows)
+    atomic_write(path, lambda fh: fh.write(buf.getvalue().encode()))
+    print(f"wrote {path}")
+
+
+def plot(rows: list[dict], threads: int, path) -> None:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6, 4), layout="constrained")
+    ax = fig.add_subplot()
+    Ns = [r["N"] for r in rows]
+    ax.plot(Ns, [r["dt_seconds"] for r in rows], "o-", label="DT (3N steps)")
+    ax.plot(Ns, [r["dms_serial_seconds"] for r in rows], "s-", label="DMS serial")
+    ax.plot(Ns, [r["dms_parallel_seconds"] for r in rows], "^-", label=f"DMS {threads} threads")
+    ax.set_xlabel("N (shooting intervals, M = 3; DT: 3N steps)")
+    ax.set_ylabel("solve time [s]")
+    ax.set_yscale("log")
+    ax.set_title("Fig. 11: DT against DMS")
+    ax.legend()
+    ax.grid(True, which="both", alpha=0.3)
+    atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=120))
+    print(f"wrote {path}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--N", type=int, nargs="+", default=[30, 60, 90, 120])
+    ap.add_argument("--N", type=int, nargs="+", default=[30, 60, 120, 180, 240, 300])
     ap.add_argument("--M", type=int, default=3)
     ap.add_argument("--threads", type=int, default=umdms.shooting.default_threads())
+    ap.add_argument("--repeats", type=int, default=3, help="DMS solves per N (median); DT is solved once")
+    ap.add_argument("--csv", default=None)
     ap.add_argument("--plot", default=None)
     args = ap.parse_args()
-    problem = cart_three_arms_problem()
-    umdms.solve_dms(problem, N=10, M=args.M, threads=1, progress=False)  # warm-up
-    rows = []
     print(f"cart_three_arms, rho_inf = 0.8, tol = 1e-6; DMS with M = {args.M}, DT with M·N steps")
-    print(f"{'N':>5s} {'DT steps':>9s} {'DT [s]':>8s} {'it':>4s} {'DMS 1 thr [s]':>14s} {'it':>4s} "
-          f"{f'DMS {args.threads} thr [s]':>14s} {'DT/DMS-par':>11s}")
-    for N in args.N:
-        t_dt, dt = timed(lambda: umdms.solve_dt(problem, N=args.M * N, progress=False))
-        t_s, s1 = timed(lambda: umdms.solve_dms(problem, N=N, M=args.M, threads=1, progress=False))
-        t_p, sp = timed(lambda: umdms.solve_dms(problem, N=N, M=args.M, threads=args.threads, progress=False))
-        flag = "" if (dt.success and s1.success and sp.success) else "  (a solve FAILED)"
-        print(f"{N:5d} {args.M * N:9d} {t_dt:8.3f} {dt.iterations:4d} {t_s:14.3f} {s1.iterations:4d} {t_p:14.3f} "
-              f"{t_dt / t_p:11.1f}{flag}", flush=True)
-        rows.append((N, t_dt, t_s, t_p))
+    rows = measure(cart_three_arms_problem(), args.N, args.M, args.threads, args.repeats)
+    if args.csv:
+        write_csv(rows, args.csv)
     if args.plot:
-        from matplotlib.figure import Figure
-
-        fig = Figure(figsize=(6, 4), layout="constrained")
-        ax = fig.add_subplot()
-        Ns = [r[0] for r in rows]
-        ax.plot(Ns, [r[1] for r in rows], "o-", label="DT")
-        ax.plot(Ns, [r[2] for r in rows], "s-", label="DMS serial")
-        ax.plot(Ns, [r[3] for r in rows], "^-", label=f"DMS {args.threads} threads")
-        ax.set_xlabel("N (shooting intervals; DT: M N steps)")
-        ax.set_ylabel("solve time [s]")
-        ax.set_yscale("log")
-        ax.legend()
-        ax.grid(True, which="both", alpha=0.3)
-        fig.savefig(args.plot, dpi=120)
-        print(f"wrote {args.plot}")
+        plot(rows, args.threads, args.plot)
 
 
 if __name__ == "__main__":

@@ -8,7 +8,7 @@ Fig. 7   objective integrand β² over t at every Ipopt iteration (N = 80, M = 5
 Fig. 8   solve time against N for M = 3, 5, 10, one thread
 Fig. 9   the same with all threads
 Fig. 10  solve time against the thread count for several N (M = 5)
-Fig. 11  DT (3N steps), DMS serial and DMS parallel against N (M = 3)
+Fig. 11  DT (3N steps), DMS serial and DMS parallel against N (M = 3; bench/bench_dt_dms.py)
 claims   M = 1 does not converge; M = 2 needs more iterations than M = 3; N_min ≈ 29 is the smallest N
          that represents the inputs — each with line_search "auto" and Ipopt's own "filter"
 """
@@ -117,29 +117,11 @@ def fig10(out: Path, args) -> None:
 
 
 def fig11(out: Path, args) -> None:
-    rows = []
-    print(f"  {'N':>5s} {'DT [s]':>8s} {'DMS 1 thr [s]':>14s} {f'DMS {args.threads} thr [s]':>14s}")
-    for N in args.dt_N:
-        dt = umdms.solve_dt(PROBLEM, N=3 * N, progress=False)
-        t_s, _ = timed_solves(args.repeats, N=N, M=3, threads=1)
-        t_p, _ = timed_solves(args.repeats, N=N, M=3, threads=args.threads)
-        rows.append([N, dt.timings["total"], int(dt.success), t_s, t_p])
-        print(f"  {N:5d} {dt.timings['total']:8.2f} {t_s:14.3f} {t_p:14.3f}" + ("" if dt.success else "  DT FAILED"),
-              flush=True)
-    write_csv(out / "fig11_dt_dms.csv", ["N", "dt_seconds", "dt_success", "dms_serial_seconds",
-                                         "dms_parallel_seconds"], rows)
-    fig = Figure(figsize=(6, 4), layout="constrained")
-    ax = fig.add_subplot()
-    ax.plot([r[0] for r in rows], [r[1] for r in rows], "o-", label="DT (3N steps)")
-    ax.plot([r[0] for r in rows], [r[3] for r in rows], "s-", label="DMS serial")
-    ax.plot([r[0] for r in rows], [r[4] for r in rows], "^-", label=f"DMS {args.threads} threads")
-    ax.set_yscale("log")
-    ax.set_xlabel("N (M = 3)")
-    ax.set_ylabel("solve time [s]")
-    ax.set_title("Fig. 11: DT against DMS")
-    ax.legend()
-    ax.grid(alpha=0.3, which="both")
-    save(fig, out / "fig11_dt_dms.png")
+    from bench_dt_dms import measure, plot, write_csv as write_rows  # beside this script
+
+    rows = measure(PROBLEM, args.dt_N, 3, args.threads, args.repeats)
+    write_rows(rows, out / "fig11_dt_dms.csv")
+    plot(rows, args.threads, out / "fig11_dt_dms.png")
 
 
 def claims(out: Path, args) -> list[list[str]]:
@@ -182,7 +164,7 @@ def main() -> None:
     ap.add_argument("--studies", nargs="+", default=["fig7", "fig8", "fig9", "fig10", "fig11", "claims"],
                     choices=["fig7", "fig8", "fig9", "fig10", "fig11", "claims"])
     ap.add_argument("--N", type=int, nargs="+", default=[30, 40, 60, 80, 120, 160, 240, 320])
-    ap.add_argument("--dt-N", type=int, nargs="+", default=[30, 60, 90])
+    ap.add_argument("--dt-N", type=int, nargs="+", default=[30, 60, 120, 180, 240, 300])
     ap.add_argument("--threads", type=int, default=default_threads())
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="N = 30, 80, 160; DT N = 30; one repeat")

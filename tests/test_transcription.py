@@ -59,3 +59,40 @@ def test_dt_agrees_with_dms_on_the_same_time_grid():
 def test_dt_bad_arguments(kwargs, match):
     with pytest.raises(ValueError, match=match):
         umdms.solve_dt(PROBLEM, progress=False, **kwargs)
+
+
+def test_dt_unreachable_task_raises_before_any_ipopt_work():
+    far = umdms.trajectory.Stack(umdms.trajectory.Constant([0.0]),
+                                 umdms.trajectory.PathTrajectory(umdms.trajectory.CircularArc((1.0, 0.5), 3.0, np.pi, 0),
+                                                                 umdms.trajectory.RestToRest(0.2, 1.7)))
+    problem = umdms.InverseDynamicsProblem(PROBLEM.model, far, 0.0, 2.0, umdms.objective.internal({"theta8": 1.0}))
+    with pytest.raises(ValueError, match="no equilibrium configuration"):
+        umdms.solve_dt(problem, N=30, progress=False)
+
+
+def test_dt_that_runs_out_of_iterations_reports_it():
+    """Two Ipopt iterations cannot reach tol from the rigid guess: success False, Ipopt's status and
+    message, and the iterate it stopped at (not the guess)."""
+    sol = umdms.solve_dt(PROBLEM, N=60, max_iter=2, progress=False)
+    assert not sol.success
+    assert sol.status == -1 and "Maximum number of iterations" in sol.message
+    assert sol.iterations == 2
+    assert sol.objective > 0.0  # the rigid guess has β = 0, J = 0
+
+
+def test_dt_acceptable_stop_keeps_the_constraint_tolerance():
+    """The DT termination rule loosens optimality to 10·tol, never the constraints."""
+    from umdms.transcription import dt_termination
+
+    rule = dt_termination(1e-7)
+    assert rule["acceptable_constr_viol_tol"] == 1e-7 and rule["acceptable_tol"] == pytest.approx(1e-6)
+    sol = umdms.solve_dt(PROBLEM, N=90, tol=1e-7, progress=False)
+    assert sol.success, sol.message
+    model, data = PROBLEM.model, _core.ModelData(PROBLEM.model.core)
+    zr, zl = np.zeros(model.nq), np.zeros(model.n_constraints)
+    phi = 0.0
+    for q in sol.q:
+        _core.evaluate(model.core, data, q, zr, zr, zl, 0.0, _core.CONSTRAINTS)
+        phi = max(phi, float(np.max(np.abs(data.Phi))))
+    assert phi <= 1e-7
+    assert sol.output_error()["nodes_max"] <= 1e-7

@@ -19,13 +19,23 @@ from .problem import InverseDynamicsProblem
 from .shooting import check_solver_args, rigid_motion, run_ipopt
 from .solution import Solution
 
-__all__ = ["solve_dt", "DT_IPOPT_OPTIONS"]
+__all__ = ["solve_dt", "DT_IPOPT_OPTIONS", "dt_termination"]
 
-# MUMPS's pivot threshold (Ipopt's default 1e-6) down to 1e-8: the DT KKT matrix has a limited-memory
-# (1,1) block with tiny curvature, and at 1e-6 MUMPS delays so many pivots that a factorization costs
-# ~10× its fill: 180 steps 12.3 s → 5.7 s, 270 steps 25 s → 7.7 s, same iterates to the tolerance.
-# No effect on DMS. Overridden by ipopt_options.
-DT_IPOPT_OPTIONS = {"mumps_pivtol": 1e-8}
+# MUMPS's pivot threshold (Ipopt's default 1e-6) down to 1e-8 and kept there: the DT KKT matrix has a
+# limited-memory (1,1) block with tiny curvature, and at 1e-6 MUMPS delays so many pivots that a
+# factorization costs ~10× its fill (180 steps 12.3 s → 5.7 s, 270 steps 25 s → 7.7 s); Ipopt raising the
+# threshold again when it suspects a bad solve (mumps_pivtolmax, default 0.1) cost another factor 1.5–2
+# (180 steps 4.9 s → 2.7 s, 360 steps 53–84 s → 41 s), same iterates. No effect on DMS.
+DT_IPOPT_OPTIONS = {"mumps_pivtol": 1e-8, "mumps_pivtolmax": 1e-8}
+
+
+def dt_termination(tol: float) -> dict[str, Any]:
+    """Ipopt's "acceptable" stop for DT: constraints still to ``tol``, optimality to 10·tol, two
+    iterations in a row. From about 360 steps on, DT's scaled dual infeasibility stalls at 1e-6–1e-5
+    (the objective has settled to 1e-9 relative): 540 steps then ran into the restoration phase after
+    22 iterations without reaching tol = 1e-6, and stop in 7 iterations with this rule. The status
+    says "Solved to acceptable level" whenever this rule, not ``tol``, ended the solve."""
+    return {"acceptable_tol": 10.0 * tol, "acceptable_constr_viol_tol": tol, "acceptable_iter": 2}
 
 
 def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8, tol: float = 1e-6,
@@ -63,7 +73,8 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
     nz = nlp.step_size
     banner = (f"umdms DT: N = {N} steps, h = {h:.4g} s, rho_inf = {rho}, {nlp.n_variables} variables, "
               f"{nlp.n_constraints} constraints, {nlp.n_nonzeros} Jacobian entries")
-    run = run_ipopt(nlp, x0, N + 1, nz, problem.internal, r, tol, max_iter, {**DT_IPOPT_OPTIONS, **options},
+    settings = {**DT_IPOPT_OPTIONS, **dt_termination(tol), **options}
+    run = run_ipopt(nlp, x0, N + 1, nz, problem.internal, r, tol, max_iter, settings,
                     progress, banner, line_search, "umdms DT")
     driver = run.driver
     success = run.status in (0, 1)
