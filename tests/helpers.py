@@ -23,3 +23,14 @@ def rel_error(analytic: np.ndarray, reference: np.ndarray) -> float:
     diff = np.linalg.norm(np.asarray(analytic) - np.asarray(reference))
     scale = np.linalg.norm(reference)
     return float(diff / scale) if scale > 0 else float(diff)
+
+
+def unreachable_task(problem):
+    """The benchmark task with the end effector sent along a 3 m arc (the arms reach 2 m)."""
+    import umdms
+    from umdms import trajectory
+
+    far = trajectory.Stack(trajectory.Constant([0.0]),
+                           trajectory.PathTrajectory(trajectory.CircularArc((1.0, 0.5), 3.0, np.pi, 0),
+                                                     trajectory.RestToRest(0.2, 1.7)))
+    return umdms.InverseDynamicsProblem(problem.model, far, 0.0, 2.0, umdms.objective.internal({"theta8": 1.0}))

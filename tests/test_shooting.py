@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import umdms
-from helpers import central_jacobian, rel_error
+from helpers import central_jacobian, rel_error, unreachable_task
 from umdms import _core
 from umdms.examples import cart_three_arms_problem
 from umdms.shooting import rigid_motion
@@ -218,10 +218,7 @@ def test_bad_problems_raise():
 
 def test_an_unreachable_task_fails_cleanly():
     """The end effector is sent 3 m away (the arms reach 2 m): a clear error before any Ipopt work."""
-    far = umdms.trajectory.Stack(umdms.trajectory.Constant([0.0]),
-                                 umdms.trajectory.PathTrajectory(umdms.trajectory.CircularArc((1.0, 0.5), 3.0, np.pi, 0),
-                                                                 umdms.trajectory.RestToRest(0.2, 1.7)))
-    problem = umdms.InverseDynamicsProblem(PROBLEM.model, far, 0.0, 2.0, umdms.objective.internal({"theta8": 1.0}))
+    problem = unreachable_task(PROBLEM)
     with pytest.raises(ValueError, match="no equilibrium configuration"):
         umdms.solve_dms(problem, N=20, progress=False)
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import umdms
-from helpers import central_jacobian, rel_error
+from helpers import central_jacobian, rel_error, unreachable_task
 from umdms import _core
 from umdms.examples import cart_three_arms_problem
 from umdms.shooting import rigid_motion
@@ -62,10 +62,7 @@ def test_dt_bad_arguments(kwargs, match):
 
 
 def test_dt_unreachable_task_raises_before_any_ipopt_work():
-    far = umdms.trajectory.Stack(umdms.trajectory.Constant([0.0]),
-                                 umdms.trajectory.PathTrajectory(umdms.trajectory.CircularArc((1.0, 0.5), 3.0, np.pi, 0),
-                                                                 umdms.trajectory.RestToRest(0.2, 1.7)))
-    problem = umdms.InverseDynamicsProblem(PROBLEM.model, far, 0.0, 2.0, umdms.objective.internal({"theta8": 1.0}))
+    problem = unreachable_task(PROBLEM)
     with pytest.raises(ValueError, match="no equilibrium configuration"):
         umdms.solve_dt(problem, N=30, progress=False)
 
