@@ -3,7 +3,7 @@
 --csv FILE writes its numbers, with --plot FILE draws it. DT is one solve per N (minutes from N = 180
 on), DMS the median of --repeats solves. `bench/reproduce.py fig11` runs the same measurement.
 
-    python bench/bench_dt_dms.py [--N 30 60 120 180 240 300] [--threads 2] [--csv F] [--plot F]
+    python bench/bench_dt_dms.py [--N 30 60 120 180 240] [--threads 2] [--csv F] [--plot F]
 """
 from __future__ import annotations
 
@@ -27,8 +27,9 @@ def _timed(fn):
     return time.perf_counter() - t0, sol
 
 
-def measure(problem, Ns, M=3, threads=2, repeats=1) -> list[dict]:
-    """One row per N (keys: COLUMNS), printed as it is measured. A failed solve is flagged, not hidden."""
+def measure(problem, Ns, M=3, threads=2, repeats=1, csv_path=None) -> list[dict]:
+    """One row per N (keys: COLUMNS), printed as it is measured and, with csv_path, written after every
+    row (a long DT solve stopped by hand keeps the rows before it). A failed solve is flagged, not hidden."""
     umdms.solve_dms(problem, N=10, M=M, threads=1, progress=False)  # warm-up
     print(f"{'N':>5s} {'DT steps':>9s} {'DT [s]':>8s} {'it':>4s} {'DMS 1 thr [s]':>14s} {'it':>4s} "
           f"{f'DMS {threads} thr [s]':>14s} {'it':>4s} {'DT/DMS-par':>11s}", flush=True)
@@ -42,6 +43,8 @@ def measure(problem, Ns, M=3, threads=2, repeats=1) -> list[dict]:
         s1, sp = serial[0][1], par[0][1]
         row = dict(zip(COLUMNS, [N, M * N, t_dt, dt.iterations, dt.status, t_s, s1.iterations, t_p, sp.iterations]))
         rows.append(row)
+        if csv_path:
+            write_csv(rows, csv_path, quiet=True)
         flag = "" if all(s.success for s in (dt, s1, sp)) else "  (a solve FAILED)"
         flag += "  (DT: Ipopt's acceptable level)" if dt.status == 1 else ""
         print(f"{N:5d} {M * N:9d} {t_dt:8.2f} {dt.iterations:4d} {t_s:14.3f} {s1.iterations:4d} {t_p:14.3f} "
@@ -49,13 +52,14 @@ def measure(problem, Ns, M=3, threads=2, repeats=1) -> list[dict]:
     return rows
 
 
-def write_csv(rows: list[dict], path) -> None:
+def write_csv(rows: list[dict], path, quiet: bool = False) -> None:
     buf = io.StringIO()
     w = csv.DictWriter(buf, COLUMNS)
     w.writeheader()
     w.writerows(rows)
     atomic_write(path, lambda fh: fh.write(buf.getvalue().encode()))
-    print(f"wrote {path}")
+    if not quiet:
+        print(f"wrote {path}")
 
 
 def plot(rows: list[dict], threads: int, path) -> None:
@@ -79,7 +83,8 @@ def plot(rows: list[dict], threads: int, path) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--N", type=int, nargs="+", default=[30, 60, 120, 180, 240, 300])
+    ap.add_argument("--N", type=int, nargs="+", default=[30, 60, 120, 180, 240],
+                    help="N = 300 (900 DT steps) did not finish in 38 min here")
     ap.add_argument("--M", type=int, default=3)
     ap.add_argument("--threads", type=int, default=umdms.shooting.default_threads())
     ap.add_argument("--repeats", type=int, default=3, help="DMS solves per N (median); DT is solved once")
@@ -87,9 +92,9 @@ def main() -> None:
     ap.add_argument("--plot", default=None)
     args = ap.parse_args()
     print(f"cart_three_arms, rho_inf = 0.8, tol = 1e-6; DMS with M = {args.M}, DT with M·N steps")
-    rows = measure(cart_three_arms_problem(), args.N, args.M, args.threads, args.repeats)
+    rows = measure(cart_three_arms_problem(), args.N, args.M, args.threads, args.repeats, args.csv)
     if args.csv:
-        write_csv(rows, args.csv)
+        print(f"wrote {args.csv}")
     if args.plot:
         plot(rows, args.threads, args.plot)
 

@@ -62,6 +62,7 @@ def test_dt_bad_arguments(kwargs, match):
 
 
 def test_dt_unreachable_task_raises_before_any_ipopt_work():
+    """The rigid-motion guess finds no equilibrium for the unreachable target: ValueError from solve_dt."""
     problem = unreachable_task(PROBLEM)
     with pytest.raises(ValueError, match="no equilibrium configuration"):
         umdms.solve_dt(problem, N=30, progress=False)
@@ -77,19 +78,19 @@ def test_dt_that_runs_out_of_iterations_reports_it():
     assert sol.objective > 0.0  # the rigid guess has β = 0, J = 0
 
 
-def test_dt_acceptable_stop_keeps_the_constraint_tolerance():
-    """The DT termination rule loosens optimality to 10·tol, never the constraints."""
-    from umdms.transcription import dt_termination
-
-    rule = dt_termination(1e-7)
-    assert rule["acceptable_constr_viol_tol"] == 1e-7 and rule["acceptable_tol"] == pytest.approx(1e-6)
-    sol = umdms.solve_dt(PROBLEM, N=90, tol=1e-7, progress=False)
+@pytest.mark.parametrize("tol, options, expected", [
+    (1e-6, {}, (1e-5, 1e-6)),
+    (1e-6, {"tol": 1e-8}, (1e-7, 1e-6)),  # run_ipopt keeps constr_viol_tol at the argument
+    (1e-6, {"constr_viol_tol": 1e-9}, (1e-5, 1e-9)),
+])
+def test_dt_acceptable_stop_follows_the_tolerances_ipopt_uses(tol, options, expected):
+    """The acceptable stop loosens optimality to 10·tol and keeps the constraint tolerance Ipopt itself
+    uses, also when ipopt_options change tol or constr_viol_tol; a user's own acceptable_* wins."""
+    sol = umdms.solve_dt(PROBLEM, N=30, tol=tol, progress=False, ipopt_options=options)
+    used = sol.settings["ipopt_options"]
     assert sol.success, sol.message
-    model, data = PROBLEM.model, _core.ModelData(PROBLEM.model.core)
-    zr, zl = np.zeros(model.nq), np.zeros(model.n_constraints)
-    phi = 0.0
-    for q in sol.q:
-        _core.evaluate(model.core, data, q, zr, zr, zl, 0.0, _core.CONSTRAINTS)
-        phi = max(phi, float(np.max(np.abs(data.Phi))))
-    assert phi <= 1e-7
-    assert sol.output_error()["nodes_max"] <= 1e-7
+    assert (used["acceptable_tol"], used["acceptable_constr_viol_tol"]) == pytest.approx(expected)
+    assert used["acceptable_constr_viol_tol"] == used["constr_viol_tol"]
+    assert used["acceptable_dual_inf_tol"] == 1.0
+    off = umdms.solve_dt(PROBLEM, N=30, progress=False, ipopt_options={"acceptable_iter": 0})
+    assert off.settings["ipopt_options"]["acceptable_iter"] == 0

@@ -25,17 +25,21 @@ __all__ = ["solve_dt", "DT_IPOPT_OPTIONS", "dt_termination"]
 # limited-memory (1,1) block with tiny curvature, and at 1e-6 MUMPS delays so many pivots that a
 # factorization costs ~10× its fill (180 steps 12.3 s → 5.7 s, 270 steps 25 s → 7.7 s); Ipopt raising the
 # threshold again when it suspects a bad solve (mumps_pivtolmax, default 0.1) cost another factor 1.5–2
-# (180 steps 4.9 s → 2.7 s, 360 steps 53–84 s → 41 s), same iterates. No effect on DMS.
+# (180 steps 4.9 s → 2.7–3.6 s, 360 steps 53–84 s → 41 s), same iterates. No effect on DMS. Both are
+# overridden by ipopt_options.
 DT_IPOPT_OPTIONS = {"mumps_pivtol": 1e-8, "mumps_pivtolmax": 1e-8}
 
 
-def dt_termination(tol: float) -> dict[str, Any]:
-    """Ipopt's "acceptable" stop for DT: constraints still to ``tol``, optimality to 10·tol, two
-    iterations in a row. From about 360 steps on, DT's scaled dual infeasibility stalls at 1e-6–1e-5
-    (the objective has settled to 1e-9 relative): 540 steps then ran into the restoration phase after
-    22 iterations without reaching tol = 1e-6, and stop in 7 iterations with this rule. The status
-    says "Solved to acceptable level" whenever this rule, not ``tol``, ended the solve."""
-    return {"acceptable_tol": 10.0 * tol, "acceptable_constr_viol_tol": tol, "acceptable_iter": 2}
+def dt_termination(tol: float, constr_viol_tol: Optional[float] = None) -> dict[str, Any]:
+    """Ipopt's "acceptable" stop for DT: two iterations in a row with the constraints still within
+    ``constr_viol_tol`` (default ``tol``), the scaled optimality error within 10·tol and the unscaled dual
+    infeasibility within Ipopt's normal bound (dual_inf_tol = 1). From about 360 steps on, DT's scaled
+    dual infeasibility stalls at 1e-6–1e-5 while the objective has settled to 1e-9 relative: 540 steps
+    then ran into the restoration phase after 22 iterations without reaching tol = 1e-6, and stop in 7
+    iterations with this rule. The status says "Solved to acceptable level" whenever this rule, not
+    ``tol``, ended the solve; ``ipopt_options={"acceptable_iter": 0}`` switches it off."""
+    return {"acceptable_tol": 10.0 * tol, "acceptable_constr_viol_tol": tol if constr_viol_tol is None else
+            constr_viol_tol, "acceptable_dual_inf_tol": 1.0, "acceptable_iter": 2}
 
 
 def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8, tol: float = 1e-6,
@@ -46,7 +50,8 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
     Compare with :func:`umdms.solve_dms` on the same time grid: DT with N steps against DMS with N/M
     intervals of M steps. Returns a :class:`Solution` (method "dt") whose node and dense arrays are the
     step values; a failed solve has ``success = False`` and Ipopt's message. ``line_search`` as for
-    :func:`umdms.solve_dms`.
+    :func:`umdms.solve_dms`. Besides ``tol``, the solve also ends at Ipopt's acceptable level of
+    :func:`dt_termination` (constraints still within tol; ``status`` 1, counted as success).
     """
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")
@@ -73,7 +78,9 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
     nz = nlp.step_size
     banner = (f"umdms DT: N = {N} steps, h = {h:.4g} s, rho_inf = {rho}, {nlp.n_variables} variables, "
               f"{nlp.n_constraints} constraints, {nlp.n_nonzeros} Jacobian entries")
-    settings = {**DT_IPOPT_OPTIONS, **dt_termination(tol), **options}
+    # The rule follows the tolerances Ipopt will use, a "tol" in ipopt_options included.
+    rule = dt_termination(float(options.get("tol", tol)), float(options.get("constr_viol_tol", tol)))
+    settings = {**DT_IPOPT_OPTIONS, **rule, **options}
     run = run_ipopt(nlp, x0, N + 1, nz, problem.internal, r, tol, max_iter, settings,
                     progress, banner, line_search, "umdms DT")
     driver = run.driver
