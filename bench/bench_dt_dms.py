@@ -44,7 +44,7 @@ def measure(problem, Ns, M=3, threads=2, repeats=1, csv_path=None) -> list[dict]
         row = dict(zip(COLUMNS, [N, M * N, t_dt, dt.iterations, dt.status, t_s, s1.iterations, t_p, sp.iterations]))
         rows.append(row)
         if csv_path:
-            write_csv(rows, csv_path, quiet=True)
+            write_csv(rows, csv_path)
         flag = "" if all(s.success for s in (dt, s1, sp)) else "  (a solve FAILED)"
         flag += "  (DT: Ipopt's acceptable level)" if dt.status == 1 else ""
         print(f"{N:5d} {M * N:9d} {t_dt:8.2f} {dt.iterations:4d} {t_s:14.3f} {s1.iterations:4d} {t_p:14.3f} "
@@ -52,14 +52,12 @@ def measure(problem, Ns, M=3, threads=2, repeats=1, csv_path=None) -> list[dict]
     return rows
 
 
-def write_csv(rows: list[dict], path, quiet: bool = False) -> None:
+def write_csv(rows: list[dict], path) -> None:
     buf = io.StringIO()
     w = csv.DictWriter(buf, COLUMNS)
     w.writeheader()
     w.writerows(rows)
     atomic_write(path, lambda fh: fh.write(buf.getvalue().encode()))
-    if not quiet:
-        print(f"wrote {path}")
 
 
 def plot(rows: list[dict], threads: int, path) -> None:
@@ -68,10 +66,11 @@ def plot(rows: list[dict], threads: int, path) -> None:
     fig = Figure(figsize=(6, 4), layout="constrained")
     ax = fig.add_subplot()
     Ns = [r["N"] for r in rows]
-    ax.plot(Ns, [r["dt_seconds"] for r in rows], "o-", label="DT (3N steps)")
+    M = rows[0]["dt_steps"] // rows[0]["N"] if rows else 3
+    ax.plot(Ns, [r["dt_seconds"] for r in rows], "o-", label=f"DT ({M}N steps)")
     ax.plot(Ns, [r["dms_serial_seconds"] for r in rows], "s-", label="DMS serial")
     ax.plot(Ns, [r["dms_parallel_seconds"] for r in rows], "^-", label=f"DMS {threads} threads")
-    ax.set_xlabel("N (shooting intervals, M = 3; DT: 3N steps)")
+    ax.set_xlabel(f"N (shooting intervals, M = {M}; DT: {M}N steps)")
     ax.set_ylabel("solve time [s]")
     ax.set_yscale("log")
     ax.set_title("Fig. 11: DT against DMS")

@@ -18,6 +18,7 @@ import argparse
 import csv
 import io
 import statistics
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -117,8 +118,6 @@ def fig10(out: Path, args) -> None:
 
 
 def fig11(out: Path, args) -> None:
-    import sys
-
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from bench_dt_dms import measure, plot  # the same measurement as bench/bench_dt_dms.py
 

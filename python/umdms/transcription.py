@@ -30,16 +30,16 @@ __all__ = ["solve_dt", "DT_IPOPT_OPTIONS", "dt_termination"]
 DT_IPOPT_OPTIONS = {"mumps_pivtol": 1e-8, "mumps_pivtolmax": 1e-8}
 
 
-def dt_termination(tol: float, constr_viol_tol: Optional[float] = None) -> dict[str, Any]:
+def dt_termination(tol: float, constr_viol_tol: float) -> dict[str, Any]:
     """Ipopt's "acceptable" stop for DT: two iterations in a row with the constraints still within
-    ``constr_viol_tol`` (default ``tol``), the scaled optimality error within 10·tol and the unscaled dual
+    ``constr_viol_tol``, the scaled optimality error within 10·tol and the unscaled dual
     infeasibility within Ipopt's normal bound (dual_inf_tol = 1). From about 360 steps on, DT's scaled
     dual infeasibility stalls at 1e-6–1e-5 while the objective has settled to 1e-9 relative: 540 steps
     then ran into the restoration phase after 22 iterations without reaching tol = 1e-6, and stop in 7
     iterations with this rule. The status says "Solved to acceptable level" whenever this rule, not
     ``tol``, ended the solve; ``ipopt_options={"acceptable_iter": 0}`` switches it off."""
-    return {"acceptable_tol": 10.0 * tol, "acceptable_constr_viol_tol": tol if constr_viol_tol is None else
-            constr_viol_tol, "acceptable_dual_inf_tol": 1.0, "acceptable_iter": 2}
+    return {"acceptable_tol": 10.0 * tol, "acceptable_constr_viol_tol": constr_viol_tol,
+            "acceptable_dual_inf_tol": 1.0, "acceptable_iter": 2}
 
 
 def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8, tol: float = 1e-6,
