@@ -35,7 +35,8 @@ add_library(umdms_core STATIC
   cpp/src/sensitivity.cpp
   cpp/src/integrator.cpp
   cpp/src/shooting.cpp
-  cpp/src/transcription.cpp)
+  cpp/src/transcription.cpp
+  cpp/src/equality_kkt.cpp)
 target_include_directories(umdms_core PUBLIC cpp/include)
 target_link_libraries(umdms_core PUBLIC Eigen3::Eigen)
 set_target_properties(umdms_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -67,7 +68,8 @@ if(UMDMS_PYTHON)
     cpp/bindings/bind_integrator.cpp
     cpp/bindings/bind_shooting.cpp
     cpp/bindings/bind_transcription.cpp
-    cpp/bindings/bind_sparse.cpp)
+    cpp/bindings/bind_sparse.cpp
+    cpp/bindings/bind_equality_kkt.cpp)
   target_link_libraries(_core PRIVATE umdms_core)
   install(TARGETS _core DESTINATION umdms)
 endif()

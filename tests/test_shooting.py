@@ -166,7 +166,7 @@ def test_a_failing_solve_reports_honestly():
     sol = umdms.solve_dms(PROBLEM, N=40, M=5, threads=1, max_iter=1, progress=False)
     assert not sol.success
     assert sol.status == -1 and "Maximum number of iterations" in sol.message
-    assert "full steps failed" in sol.message and "filter line search" in sol.message  # the fallback ran
+    assert "the SQP failed" in sol.message and "filter line search" in sol.message  # the fallback ran
 
 
 @pytest.mark.parametrize("N", [40, 320])

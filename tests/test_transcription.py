@@ -87,10 +87,10 @@ def test_dt_acceptable_stop_follows_the_tolerances_ipopt_uses(tol, options, expe
     """The acceptable stop loosens optimality to 10·tol and keeps the constraint tolerance Ipopt itself
     uses, also when ipopt_options change tol or constr_viol_tol; a user's own acceptable_* wins."""
     sol = umdms.solve_dt(PROBLEM, N=30, tol=tol, progress=False, ipopt_options=options)
-    used = sol.settings["ipopt_options"]
+    used = sol.settings["solver_options"]
     assert sol.success, sol.message
     assert (used["acceptable_tol"], used["acceptable_constr_viol_tol"]) == pytest.approx(expected)
     assert used["acceptable_constr_viol_tol"] == used["constr_viol_tol"]
     assert used["acceptable_dual_inf_tol"] == 1.0
     off = umdms.solve_dt(PROBLEM, N=30, progress=False, ipopt_options={"acceptable_iter": 0})
-    assert off.settings["ipopt_options"]["acceptable_iter"] == 0
+    assert off.settings["solver_options"]["acceptable_iter"] == 0

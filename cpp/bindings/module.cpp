@@ -9,6 +9,7 @@ void bind_integrator(py::module_& m);
 void bind_shooting(py::module_& m);
 void bind_transcription(py::module_& m);
 void bind_sparse(py::module_& m);
+void bind_equality_kkt(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "C++ core of umdms: planar multibody model in absolute coordinates and its solvers.";
@@ -18,4 +19,5 @@ PYBIND11_MODULE(_core, m) {
   bind_shooting(m);
   bind_transcription(m);
   bind_sparse(m);
+  bind_equality_kkt(m);
 }

@@ -9,13 +9,13 @@ from typing import Any, Mapping, Optional
 
 import numpy as np
 
-from . import _core, _ipopt
+from . import _core, _ipopt, _sqp
 from ._checks import finite_number, positive_int
 from .integrator import check_constraint_rank
 from .problem import InverseDynamicsProblem
 from .solution import Solution
 
-__all__ = ["solve_dms", "default_threads", "RigidMotion", "rigid_motion"]
+__all__ = ["solve_dms", "default_threads", "RigidMotion", "rigid_motion", "NLP_SOLVERS"]
 
 # Options whose value would make the driver lie or crash: we give Ipopt no Hessian, and only MUMPS
 # is in the cyipopt-wheels build (ma97 segfaults, the others return -12).
@@ -32,6 +32,12 @@ DEFAULT_IPOPT_OPTIONS = {"mumps_permuting_scaling": 0, "mumps_scaling": 0, "mump
 # and 4 to 13 for M = 1 … 10. Should full steps fail, the solve restarts with the filter.
 LINE_SEARCH = {"auto": ({"accept_every_trial_step": "yes"}, {}), "none": ({"accept_every_trial_step": "yes"},),
                "filter": ({},)}
+# nlp_solver: "ipopt", "sqp" (umdms._sqp: Ipopt's full-step iteration on a block-tridiagonal KKT solve,
+# same iterates; Ipopt takes over where it fails), or "auto": the SQP unless the call asks for Ipopt
+# itself (line_search="filter", or an ipopt_options key the SQP does not share).
+NLP_SOLVERS = ("auto", "ipopt", "sqp")
+# The Ipopt options the SQP understands too (as in ipopt_options); the others only reach Ipopt.
+_SQP_SHARED = ("tol", "constr_viol_tol", "max_iter", "limited_memory_max_history")
 
 
 def default_threads() -> int:
@@ -73,11 +79,15 @@ def _check_options(ipopt_options: Optional[Mapping[str, Any]]) -> dict[str, Any]
 
 
 def check_solver_args(rho_inf: Any, tol: Any, max_iter: Any, initial_guess: Any,
-                      ipopt_options: Optional[Mapping[str, Any]], line_search: Any = "auto"
-                      ) -> tuple[float, float, int, dict[str, Any]]:
+                      ipopt_options: Optional[Mapping[str, Any]], line_search: Any = "auto",
+                      nlp_solver: Any = "ipopt") -> tuple[float, float, int, dict[str, Any]]:
     """The arguments solve_dms and solve_dt share, checked: (rho_inf, tol, max_iter, ipopt options)."""
     if line_search not in LINE_SEARCH:
         raise ValueError(f"line_search must be one of {sorted(LINE_SEARCH)}, got {line_search!r}")
+    if nlp_solver not in NLP_SOLVERS:
+        raise ValueError(f"nlp_solver must be one of {list(NLP_SOLVERS)}, got {nlp_solver!r}")
+    if nlp_solver == "sqp" and line_search == "filter":
+        raise ValueError("line_search='filter' is Ipopt's line search: it needs nlp_solver='ipopt'")
     rho = finite_number(rho_inf, "rho_inf")
     if not 0.0 <= rho <= 1.0:
         raise ValueError(f"rho_inf must lie in [0, 1], got {rho}")
@@ -88,6 +98,13 @@ def check_solver_args(rho_inf: Any, tol: Any, max_iter: Any, initial_guess: Any,
     if initial_guess not in ("rigid", "rigid-zero-velocity"):
         raise ValueError(f"initial_guess must be 'rigid' or 'rigid-zero-velocity', got {initial_guess!r}")
     return rho, tol, max_iter, _check_options(ipopt_options)
+
+
+def resolve_nlp_solver(nlp_solver: str, line_search: str, options: Mapping[str, Any]) -> str:
+    """"auto" → "sqp", unless line_search="filter" or an Ipopt option the SQP ignores asks for Ipopt."""
+    if nlp_solver != "auto":
+        return nlp_solver
+    return "sqp" if line_search != "filter" and all(k in _SQP_SHARED for k in options) else "ipopt"
 
 
 def _warm_start_x(sol: Solution, t_nodes: np.ndarray, r: int, s: int) -> np.ndarray:
@@ -142,54 +159,73 @@ class _Driver:
 
 
 @dataclass
-class IpoptRun:
-    """What run_ipopt returns: Ipopt's status, x, objective and message, the driver of the last attempt
-    (history, iterates), the options used, and the evaluation time and count over all attempts."""
+class NLPRun:
+    """What run_nlp returns: the status (Ipopt's codes), x, objective and message, the driver of the
+    last attempt (history, iterates), the solver and options it used, and the evaluation time and
+    count over all attempts."""
 
     status: int
     x: np.ndarray
     objective: float
     message: str
     driver: _Driver
+    nlp_solver: str
     settings: dict[str, Any]
     eval_time: float
     evaluations: int
 
 
-def run_ipopt(nlp: Any, x0: np.ndarray, n_blocks: int, block: int, internal: np.ndarray, r: int, tol: float,
-              max_iter: int, options: Mapping[str, Any], progress: bool, banner: str, line_search: str = "auto",
-              label: str = "umdms") -> IpoptRun:
-    """Ipopt on an NLP object with evaluate(x, with_jacobian), jacobian_structure(), n_variables and
-    n_constraints; x is n_blocks blocks of `block` values starting with q (r). ``line_search`` (see
-    LINE_SEARCH): with "auto" a failed full-step solve is repeated from x0 with Ipopt's filter."""
+def run_nlp(nlp: Any, x0: np.ndarray, n_blocks: int, block: int, internal: np.ndarray, r: int, tol: float,
+            max_iter: int, options: Mapping[str, Any], progress: bool, banner: str, line_search: str = "auto",
+            label: str = "umdms", nlp_solver: str = "ipopt", threads: int = 1) -> NLPRun:
+    """Ipopt or the SQP on an NLP object with evaluate(x, with_jacobian), jacobian_structure(),
+    n_variables and n_constraints; x is n_blocks blocks of `block` values starting with q (r).
+    ``line_search`` (see LINE_SEARCH): with "auto" a failed full-step solve is repeated from x0 with
+    Ipopt's filter. ``options`` are Ipopt's; the SQP takes those of _SQP_SHARED from them."""
     rows, cols = nlp.jacobian_structure()
-    eval_time, evaluations, notes, message = 0.0, 0, [], ""
-    for attempt, extra in enumerate(LINE_SEARCH[line_search]):
-        if attempt:
-            notes.append(f"full steps failed ({message}); solved again with Ipopt's filter line search")
+    eval_time, evaluations, notes, message, status = 0.0, 0, [], "", 0
+    attempts = [("ipopt", extra) for extra in LINE_SEARCH[line_search]]
+    if nlp_solver == "sqp":  # Ipopt takes over where the SQP fails: full steps (its same path), then the filter
+        attempts = [("sqp", {})] + attempts
+    previous = ""
+    for solver, extra in attempts:
+        full_steps = solver == "sqp" or extra.get("accept_every_trial_step") == "yes"
+        if previous == "the SQP" and status != -3 and full_steps:
+            continue  # the full-step iteration failed, not the SQP's linear algebra: Ipopt would retrace it
+        if previous:
+            what = "Ipopt (full steps)" if full_steps else "Ipopt's filter line search"
+            notes.append(f"{previous} failed ({message}); solved again with {what}")
             if progress:
                 print(f"{label}: {notes[-1]}", flush=True)
+        previous = "the SQP" if solver == "sqp" else "full steps" if full_steps else "the filter"
         driver = _Driver(nlp, progress, internal, n_blocks - 1, block, r)
-        settings = {"sb": "yes", "print_level": 0, "tol": tol, "constr_viol_tol": tol, "max_iter": max_iter,
-                    **DEFAULT_IPOPT_OPTIONS, **extra, **_FIXED_OPTIONS, **options}
         if progress:
-            print(banner, flush=True)
+            print(banner + (", SQP" if solver == "sqp" else ", Ipopt"), flush=True)
         driver.t_start = time.perf_counter()
-        status, x, f_opt, message = _ipopt.solve(nlp.n_variables, nlp.n_constraints, rows, cols, driver.evaluate,
-                                                 x0, settings, driver.intermediate)
+        if solver == "sqp":
+            settings = {"tol": tol, "constr_viol_tol": tol, "max_iter": max_iter,
+                        **{k: v for k, v in options.items() if k in _SQP_SHARED}}
+            status, x, f_opt, message = _sqp.solve(nlp.n_variables, nlp.n_constraints, rows, cols, driver.evaluate,
+                                                   x0, settings, driver.intermediate, threads)
+        else:
+            settings = {"sb": "yes", "print_level": 0, "tol": tol, "constr_viol_tol": tol, "max_iter": max_iter,
+                        **DEFAULT_IPOPT_OPTIONS, **extra, **_FIXED_OPTIONS, **options}
+            status, x, f_opt, message = _ipopt.solve(nlp.n_variables, nlp.n_constraints, rows, cols,
+                                                     driver.evaluate, x0, settings, driver.intermediate)
         if driver.failures:
             message += f" ({driver.failures} evaluations failed; last: {driver.last_failure})"
         eval_time, evaluations = eval_time + driver.eval_time, evaluations + driver.evaluations
+        ran = solver
         if status in (0, 1):
             break
-    return IpoptRun(status, x, f_opt, "; ".join([*notes, message]), driver, settings, eval_time, evaluations)
+    return NLPRun(status, x, f_opt, "; ".join([*notes, message]), driver, ran, settings, eval_time, evaluations)
 
 
 def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf: float = 0.8,
               threads: Optional[int] = None, tol: float = 1e-6, max_iter: int = 100, initial_guess: str = "rigid",
               warm_start: Optional[Solution] = None, progress: bool = True,
               ipopt_options: Optional[Mapping[str, Any]] = None, newton_tol: float = 1e-12,
-              newton_max_iter: int = 25, line_search: str = "auto") -> Solution:
+              newton_max_iter: int = 25, line_search: str = "auto", nlp_solver: str = "auto") -> Solution:
     """Feedforward inputs by direct multiple shooting (paper sections 3–7).
 
     N shooting intervals of M generalized-α steps (ρ∞), one evaluation per Ipopt iterate integrates
@@ -201,13 +237,19 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     smooth well below ``tol`` for Ipopt's steps to converge (1e-10 made N = 320 need 25 iterations
     instead of 7). ``line_search``: "auto" (full steps, and Ipopt's filter line search from the same
     guess if they fail), "filter" (Ipopt's default globalization only) or "none" (full steps only).
-    Returns a :class:`Solution`; a failed solve has ``success = False`` and says why.
+    ``nlp_solver``: "ipopt"; "sqp": Ipopt's full-step iteration (same L-BFGS update, multiplier
+    estimate, scaling and convergence test: the same iterates) on a block-tridiagonal KKT solve in O(N),
+    ~5× faster than Ipopt's own work at N = 80; where it fails (its linear algebra loses accuracy beyond
+    N ≈ 640), Ipopt takes over; "auto" (default): "sqp", unless line_search="filter" or ``ipopt_options``
+    holds an option only Ipopt knows (tol, constr_viol_tol, max_iter and limited_memory_max_history reach
+    the SQP too). Returns a :class:`Solution`; a failed solve has ``success = False`` and says why.
     """
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")
     N, M = positive_int(N, "N"), positive_int(M, "M")
     rho, tol, max_iter, options = check_solver_args(rho_inf, tol, max_iter, initial_guess, ipopt_options,
-                                                    line_search)
+                                                    line_search, nlp_solver)
+    nlp_solver = resolve_nlp_solver(nlp_solver, line_search, options)
     threads = default_threads() if threads is None else positive_int(threads, "threads")
     newton_tol = finite_number(newton_tol, "newton_tol")
     if newton_tol <= 0:
@@ -234,8 +276,8 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
                             True, Y_nodes, problem.objective_terms(N, rigid.q))
     banner = (f"umdms DMS: N = {N}, M = {M}, h = {nlp.step:.4g} s, rho_inf = {rho}, threads = {threads}, "
               f"{nlp.n_variables} variables, {nlp.n_constraints} constraints")
-    run = run_ipopt(nlp, x0, N + 1, nx, problem.internal, r, tol, max_iter, options, progress, banner,
-                    line_search, "umdms DMS")
+    run = run_nlp(nlp, x0, N + 1, nx, problem.internal, r, tol, max_iter, options, progress, banner,
+                  line_search, "umdms DMS", nlp_solver, threads)
     x, message, driver = run.x, run.message, run.driver
     f0 = nlp.objective(x0)[0]
     success = run.status in (0, 1)
@@ -263,8 +305,9 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
                    history=driver.history, internal_iterates=iterates, timings=timings,
                    settings={"N": N, "M": M, "rho_inf": rho, "threads": threads, "tol": tol, "max_iter": max_iter,
                              "initial_guess": "warm_start" if warm_start is not None else initial_guess,
-                             "newton_tol": newton_tol, "line_search": line_search, "h": nlp.step, "t0": problem.t0,
-                             "tf": problem.tf, "initial_objective": float(f0), "ipopt_options": dict(run.settings)})
+                             "newton_tol": newton_tol, "line_search": line_search, "nlp_solver": run.nlp_solver,
+                             "h": nlp.step, "t0": problem.t0, "tf": problem.tf, "initial_objective": float(f0),
+                             "solver_options": dict(run.settings)})
     if progress:
         print(f"umdms DMS: {'success' if success else 'FAILED'} ({message}) after {iterations} iterations, "
               f"{total:.3f} s", flush=True)

@@ -16,7 +16,7 @@ from . import _core
 from ._checks import positive_int
 from .integrator import check_constraint_rank
 from .problem import InverseDynamicsProblem
-from .shooting import check_solver_args, rigid_motion, run_ipopt
+from .shooting import check_solver_args, rigid_motion, run_nlp
 from .solution import Solution
 
 __all__ = ["solve_dt", "DT_IPOPT_OPTIONS", "dt_termination"]
@@ -81,8 +81,8 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
     # The rule follows the tolerances Ipopt will use, a "tol" in ipopt_options included.
     rule = dt_termination(float(options.get("tol", tol)), float(options.get("constr_viol_tol", tol)))
     settings = {**DT_IPOPT_OPTIONS, **rule, **options}
-    run = run_ipopt(nlp, x0, N + 1, nz, problem.internal, r, tol, max_iter, settings,
-                    progress, banner, line_search, "umdms DT")
+    run = run_nlp(nlp, x0, N + 1, nz, problem.internal, r, tol, max_iter, settings,
+                  progress, banner, line_search, "umdms DT")
     driver = run.driver
     success = run.status in (0, 1)
     Z = np.asarray(run.x).reshape(N + 1, nz)
@@ -102,7 +102,7 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
                    settings={"N": N, "M": 1, "rho_inf": rho, "tol": tol, "max_iter": max_iter, "h": h,
                              "initial_guess": initial_guess, "line_search": line_search, "t0": problem.t0,
                              "tf": problem.tf, "initial_objective": float(nlp.objective(x0)[0]),
-                             "ipopt_options": run.settings})
+                             "nlp_solver": run.nlp_solver, "solver_options": run.settings})
     if progress:
         print(f"umdms DT: {'success' if success else 'FAILED'} ({run.message}) after {iterations} iterations, "
               f"{total:.3f} s", flush=True)

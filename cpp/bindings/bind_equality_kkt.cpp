@@ -1,0 +1,76 @@
+// The SQP step's KKT solver (equality constraints, limited-memory Hessian) for the Python SQP driver.
+#include <pybind11/eigen.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "checks.hpp"
+#include "umdms/equality_kkt.hpp"
+
+namespace py = pybind11;
+using namespace pybind11::literals;
+using umdms::EqualityKKT;
+using Mat = Eigen::MatrixXd;
+using Vec = Eigen::VectorXd;
+using IntVec = Eigen::Matrix<int, Eigen::Dynamic, 1>;
+
+void bind_equality_kkt(py::module_& m) {
+  py::class_<EqualityKKT>(m, "EqualityKKT",
+                          "KKT system [B J^T; J 0] of an equality-constrained SQP step, B = sigma I - W C W^T "
+                          "(compact L-BFGS); block-tridiagonal Cholesky of the row-scaled J J^T, Woodbury, refinement.")
+      .def(py::init([](Eigen::Index m, Eigen::Index n, const Eigen::Ref<const IntVec>& rows,
+                       const Eigen::Ref<const IntVec>& cols, int threads) {
+             if (rows.size() != cols.size()) throw std::invalid_argument("rows and cols must have the same length");
+             return std::make_unique<EqualityKKT>(m, n, std::vector<int>(rows.data(), rows.data() + rows.size()),
+                                                  std::vector<int>(cols.data(), cols.data() + cols.size()), threads);
+           }),
+           "m"_a, "n"_a, "rows"_a, "cols"_a, "threads"_a = 1,
+           "J's sparsity: m x n, triplet rows/cols (nnz); threads for the block products of factorize.")
+      .def_property_readonly("n_variables", &EqualityKKT::n_variables)
+      .def_property_readonly("n_constraints", &EqualityKKT::n_constraints)
+      .def_property_readonly("group_sizes", &EqualityKKT::group_sizes, "Rows per block of the block-tridiagonal J J^T.")
+      .def_property_readonly("min_pivot", &EqualityKKT::min_pivot,
+                             "Smallest Cholesky pivot of the last factorization (S has a unit diagonal).")
+      .def_property_readonly("max_dense_columns", &EqualityKKT::max_dense_columns, "Most dense columns of a row group.")
+      .def(
+          "factorize",
+          [](EqualityKKT& k, const Eigen::Ref<const Vec>& values, std::size_t nnz) {
+            umdms::bind::check_vector(values, static_cast<Eigen::Index>(nnz), "values");
+            py::gil_scoped_release release;
+            return k.factorize(values.data());
+          },
+          "values"_a, "nnz"_a,
+          "Factor for J with these values (nnz, triplet order); False when J is rank-deficient.")
+      .def(
+          "set_hessian",
+          [](EqualityKKT& k, double sigma, const Mat& W, const Mat& C_inv) {
+            py::gil_scoped_release release;
+            return k.set_hessian(sigma, W, C_inv);
+          },
+          "sigma"_a, "W"_a, "C_inv"_a, "B = sigma I - W C W^T for the next solves (W n x k, C_inv k x k); "
+          "False when the Woodbury capacitance is singular.")
+      .def(
+          "solve",
+          [](const EqualityKKT& k, const Mat& R1, const Mat& R2, int refine) {
+            if (R1.rows() != k.n_variables() || R2.rows() != k.n_constraints() || R1.cols() != R2.cols())
+              throw std::invalid_argument("r1 must be n x p and r2 m x p");
+            if (!R1.allFinite() || !R2.allFinite()) throw std::invalid_argument("right side contains NaN or inf");
+            Mat A, B;
+            double res;
+            {
+              py::gil_scoped_release release;
+              res = k.solve(R1, R2, A, B, refine);
+            }
+            return py::make_tuple(A, B, res);
+          },
+          "r1"_a, "r2"_a, "refine"_a = 2, "(a (n x p), b (m x p), relative residual) of [B J^T; J 0][a; b] = [r1; r2].")
+      .def(
+          "least_squares_multipliers",
+          [](const EqualityKKT& k, const Eigen::Ref<const Vec>& g, int refine) {
+            umdms::bind::check_vector(g, k.n_variables(), "g");
+            py::gil_scoped_release release;
+            return k.least_squares_multipliers(g, refine);
+          },
+          "g"_a, "refine"_a = 2, "lambda (m) minimizing |g + J^T lambda|_2.")
+      .def("multiply", &EqualityKKT::multiply, "x"_a, "J x (m).")
+      .def("multiply_transpose", &EqualityKKT::multiply_transpose, "y"_a, "J^T y (n).");
+}

@@ -1,0 +1,113 @@
+// The KKT system of one step of an equality-constrained SQP with a limited-memory Hessian:
+//
+//     [ B  Jᵀ ] [ a ]   [ r1 ]        B = σ I − W C Wᵀ   (compact L-BFGS, Byrd, Nocedal & Schnabel 1994:
+//     [ J  0  ] [ b ] = [ r2 ],       W n × k, C = (C⁻¹)⁻¹ with C⁻¹ k × k given)
+//
+// J (m × n, m ≤ n, full row rank) has a fixed sparsity pattern (triplets). The σ I part is solved
+// through the row-scaled normal matrix S = D J Jᵀ D (D = 1/row norms); the low-rank part by
+// Woodbury; iterative refinement against the unfactored system recovers the digits that the squared
+// condition number of S costs (S of the benchmark DMS has cond ~1e11: each refinement step gains
+// about five digits). One factor serves any σ, so the least-squares multipliers cost no second
+// factorization.
+//
+// S is factored as a block-tridiagonal matrix with dense blocks. The row groups come from J's
+// pattern, once: each group holds every row that couples (shares a column) with the group before
+// it, so S has no entry beyond the first off-diagonal block. For the time-ordered NLPs (shooting,
+// transcription) a group is one node's constraints, so the blocks are small (35 rows on the benchmark)
+// and the whole factorization runs in dense kernels: O(m) time and memory. A column with a single
+// entry in a group (the −I of a continuity condition) is kept apart: it only adds to S's diagonal.
+// Any J works; a J that couples everything gives one dense block.
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <Eigen/LU>
+#include <Eigen/SparseCore>
+#include <vector>
+
+namespace umdms {
+
+class EqualityKKT {
+ public:
+  using Index = Eigen::Index;
+  using Mat = Eigen::MatrixXd;
+  using Vec = Eigen::VectorXd;
+
+  // rows, cols: the nnz triplet positions of J (duplicates are summed). threads: for the block
+  // products of factorize (the results do not depend on it). Throws std::invalid_argument for
+  // indices outside m × n, m > n or threads < 1.
+  EqualityKKT(Index m, Index n, const std::vector<int>& rows, const std::vector<int>& cols, int threads = 1);
+
+  Index n_variables() const { return n_; }
+  Index n_constraints() const { return m_; }
+  // Row group sizes of the block-tridiagonal S, and the most dense columns of a group.
+  std::vector<Index> group_sizes() const;
+  Index max_dense_columns() const;
+  // The smallest pivot of the last factorization (1/pivot² bounds cond(S) from below).
+  double min_pivot() const { return min_pivot_; }
+
+  // J's values in triplet order (nnz). Returns false, and keeps no factor, when J has a zero row or
+  // S is not numerically positive definite (a pivot below 1e-7: cond(S) beyond ~1e14).
+  bool factorize(const double* values);
+
+  // Sets B = σ I − W C Wᵀ for the solves that follow (W may have 0 columns). Requires a factor.
+  // Returns false when the Woodbury capacitance matrix is singular.
+  bool set_hessian(double sigma, const Mat& W, const Mat& C_inv);
+
+  // Solves the KKT system for the columns of R1 (n × p), R2 (m × p) into A (n × p), Bm (m × p) with up
+  // to `refine` refinement steps (fewer once they stop gaining); returns the backward error
+  // ‖r − K x‖∞ / ‖|K||x| + |r|‖∞ of the result per block row, the constraint rows scaled to unit
+  // norm: ~1e-16 for a backward-stable solve.
+  double solve(const Mat& R1, const Mat& R2, Mat& A, Mat& Bm, int refine) const;
+
+  // λ minimizing ‖g + Jᵀλ‖₂ (the least-squares multiplier estimate), refined `refine` times.
+  Vec least_squares_multipliers(const Vec& g, int refine) const;
+
+  // J x (m) and Jᵀ y (n) with the current values.
+  Vec multiply(const Vec& x) const;
+  Vec multiply_transpose(const Vec& y) const;
+
+ private:
+  struct Single {  // a column with one entry in its group: it adds to S's diagonal only
+    Index row, col;  // local row, global column
+    double value;
+  };
+  struct Group {
+    Index row0 = 0, rows = 0;       // rows [row0, row0 + rows) of J
+    std::vector<Index> dense_cols;  // global columns with two or more entries in the group
+    Mat D;                          // D J on the group's rows and dense columns
+    std::vector<Single> singles;
+    std::vector<std::pair<int, Index>> to_dense, to_single;  // triplet → offset in D / index in singles
+    // columns shared with the next group h, by kind (positions in dense_cols, indices in singles)
+    std::vector<Index> dd_g, dd_h;
+    std::vector<std::pair<Index, Index>> sd, ds, ss;  // (this, next): single-dense, dense-single, single-single
+    Mat A, off;         // S's diagonal block, and S(next, this)
+    Eigen::LLT<Mat> L;  // Cholesky of the Schur complement of S's diagonal block
+    Mat below;          // L's block under the diagonal: S(next, this) L⁻ᵀ
+  };
+
+  Mat scaled_times(const Mat& X) const;             // D J X   (m × p)
+  Mat scaled_transpose_times(const Mat& Y) const;   // (D J)ᵀ Y (n × p)
+  void solve_normal(Mat& X) const;                  // S⁻¹ X in place
+  void solve_sigma(double sigma, const Mat& R1, const Mat& R2, Mat& A, Mat& Bm) const;
+  void solve_low_rank(const Mat& R1, const Mat& R2, Mat& A, Mat& Bm) const;
+  void apply(double sigma, bool low_rank, const Mat& A, const Mat& Bm, Mat& Y1, Mat& Y2) const;
+  // The backward error of solve() for x = (A, Bm), r = (R1, R2), residuals E1, E2 already formed.
+  double backward_error(const Mat& R1, const Mat& R2, const Mat& A, const Mat& Bm, const Mat& E1,
+                        const Mat& E2) const;
+
+  bool assemble(const double* values);  // D, A, off of every group; false for a zero row
+
+  Index m_, n_;
+  int threads_;
+  std::vector<Group> groups_;
+  Vec d_;  // row scaling D
+  bool factored_ = false;
+  double min_pivot_ = 0.0;
+  // Hessian of the current solves
+  double sigma_ = 1.0;
+  Mat W_, Wa_, Wb_;                          // W and K0⁻¹ [W; 0]
+  Eigen::PartialPivLU<Mat> cap_, c_inv_lu_;  // capacitance C⁻¹ − Wᵀ Wa, and C⁻¹
+};
+
+}  // namespace umdms

@@ -1,0 +1,336 @@
+#include "umdms/equality_kkt.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <array>
+#include <stdexcept>
+
+namespace umdms {
+
+EqualityKKT::EqualityKKT(Index m, Index n, const std::vector<int>& rows, const std::vector<int>& cols, int threads)
+    : m_(m), n_(n), threads_(threads) {
+  if (m < 1 || n < 1 || m > n) throw std::invalid_argument("EqualityKKT needs 1 <= m <= n");
+  if (threads < 1) throw std::invalid_argument("threads must be >= 1");
+  if (rows.size() != cols.size()) throw std::invalid_argument("rows and cols must have the same length");
+  std::vector<Index> rmax(n, -1), reach(m, -1);
+  std::vector<std::vector<int>> of_row(m);
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    if (rows[k] < 0 || rows[k] >= m || cols[k] < 0 || cols[k] >= n)
+      throw std::invalid_argument("a Jacobian triplet lies outside the m x n matrix");
+    rmax[cols[k]] = std::max<Index>(rmax[cols[k]], rows[k]);
+    of_row[rows[k]].push_back(static_cast<int>(k));
+  }
+  for (Index i = 0; i < m; ++i) {
+    if (of_row[i].empty()) throw std::invalid_argument("the Jacobian has a row without entries (rank-deficient)");
+    for (int k : of_row[i]) reach[i] = std::max(reach[i], rmax[cols[k]]);
+  }
+  // Groups: the next one ends after the last row that couples with anything before it.
+  std::vector<std::array<Index, 3>> entries;  // (column, local row, triplet) of one group
+  for (Index begin = 0, end = 1, furthest = -1; begin < m;) {
+    for (Index i = begin; i < end; ++i) furthest = std::max(furthest, reach[i]);
+    Group& g = groups_.emplace_back();
+    g.row0 = begin;
+    g.rows = end - begin;
+    // The group's entries by column (a counting sort: rows stay in order within a column).
+    Index c0 = n, c1 = -1;
+    for (Index i = begin; i < end; ++i)
+      for (int k : of_row[i]) {
+        c0 = std::min<Index>(c0, cols[k]);
+        c1 = std::max<Index>(c1, cols[k]);
+      }
+    std::vector<Index> start(static_cast<std::size_t>(c1 - c0 + 2), 0);
+    for (Index i = begin; i < end; ++i)
+      for (int k : of_row[i]) ++start[cols[k] - c0 + 1];
+    for (std::size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
+    entries.resize(static_cast<std::size_t>(start.back()));
+    for (Index i = begin; i < end; ++i)
+      for (int k : of_row[i]) entries[start[cols[k] - c0]++] = {cols[k], i - begin, k};
+    for (std::size_t a = 0; a < entries.size();) {  // one column at a time
+      std::size_t b = a;
+      bool several_rows = false;
+      while (b < entries.size() && entries[b][0] == entries[a][0]) several_rows |= entries[b++][1] != entries[a][1];
+      const Index c = entries[a][0];
+      if (several_rows) {
+        const Index p = static_cast<Index>(g.dense_cols.size());
+        g.dense_cols.push_back(c);
+        for (std::size_t e = a; e < b; ++e)
+          g.to_dense.emplace_back(static_cast<int>(entries[e][2]), entries[e][1] + p * g.rows);
+      } else {
+        const Index p = static_cast<Index>(g.singles.size());
+        g.singles.push_back({entries[a][1], c, 0.0});
+        for (std::size_t e = a; e < b; ++e) g.to_single.emplace_back(static_cast<int>(entries[e][2]), p);
+      }
+      a = b;
+    }
+    g.D = Mat::Zero(g.rows, static_cast<Index>(g.dense_cols.size()));
+    begin = end;
+    end = std::min(m, std::max(furthest + 1, begin + 1));
+  }
+  // The columns each group shares with the next, by kind: merge the two sorted column lists.
+  std::vector<std::pair<Index, Index>> g_cols, h_cols;  // (column, position; singles as −1 − index)
+  auto columns = [](const Group& g, std::vector<std::pair<Index, Index>>& out) {
+    out.clear();
+    for (std::size_t p = 0; p < g.dense_cols.size(); ++p) out.emplace_back(g.dense_cols[p], static_cast<Index>(p));
+    for (std::size_t p = 0; p < g.singles.size(); ++p) out.emplace_back(g.singles[p].col, -1 - static_cast<Index>(p));
+    std::sort(out.begin(), out.end());
+  };
+  for (std::size_t j = 0; j + 1 < groups_.size(); ++j) {
+    Group& g = groups_[j];
+    columns(g, g_cols);
+    columns(groups_[j + 1], h_cols);
+    for (std::size_t a = 0, b = 0; a < g_cols.size() && b < h_cols.size();) {
+      if (g_cols[a].first < h_cols[b].first) { ++a; continue; }
+      if (h_cols[b].first < g_cols[a].first) { ++b; continue; }
+      const Index p = g_cols[a++].second, q = h_cols[b++].second;
+      if (p >= 0 && q >= 0) {
+        g.dd_g.push_back(p);
+        g.dd_h.push_back(q);
+      } else if (p >= 0) {
+        g.ds.emplace_back(p, -1 - q);
+      } else if (q >= 0) {
+        g.sd.emplace_back(-1 - p, q);
+      } else {
+        g.ss.emplace_back(-1 - p, -1 - q);
+      }
+    }
+  }
+  d_.setOnes(m);
+}
+
+std::vector<EqualityKKT::Index> EqualityKKT::group_sizes() const {
+  std::vector<Index> s;
+  for (const Group& g : groups_) s.push_back(g.rows);
+  return s;
+}
+
+EqualityKKT::Index EqualityKKT::max_dense_columns() const {
+  Index w = 0;
+  for (const Group& g : groups_) w = std::max(w, g.D.cols());
+  return w;
+}
+
+// Per group, independent of the others (parallel): D, then S's diagonal block and the block that
+// couples it with the next group over their shared columns.
+bool EqualityKKT::assemble(const double* values) {
+  const Index n_groups = static_cast<Index>(groups_.size());
+  bool ok = true;
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp parallel for num_threads(threads_) schedule(static) reduction(&& : ok)
+#endif
+  for (Index j = 0; j < n_groups; ++j) {
+    Group& g = groups_[j];
+    g.D.setZero();
+    for (Single& s : g.singles) s.value = 0.0;
+    double* D = g.D.data();
+    for (const auto& [k, offset] : g.to_dense) D[offset] += values[k];
+    for (const auto& [k, p] : g.to_single) g.singles[p].value += values[k];
+    Vec norm2 = g.D.rowwise().squaredNorm();
+    for (const Single& s : g.singles) norm2[s.row] += s.value * s.value;
+    if (!(norm2.minCoeff() > 0.0) || !norm2.allFinite()) {
+      ok = false;
+      continue;
+    }
+    const Vec scale = norm2.cwiseSqrt().cwiseInverse();
+    d_.segment(g.row0, g.rows) = scale;
+    g.D = scale.asDiagonal() * g.D;
+    for (Single& s : g.singles) s.value *= scale[s.row];
+  }
+  if (!ok) return false;
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp parallel for num_threads(threads_) schedule(static)
+#endif
+  for (Index j = 0; j < n_groups; ++j) {
+    Group& g = groups_[j];
+    g.A.setZero(g.rows, g.rows);
+    g.A.selfadjointView<Eigen::Lower>().rankUpdate(g.D);
+    for (const Single& s : g.singles) g.A(s.row, s.row) += s.value * s.value;
+    if (j + 1 == n_groups) continue;
+    const Group& h = groups_[j + 1];
+    g.off.setZero(h.rows, g.rows);
+    if (!g.dd_g.empty()) g.off.noalias() += h.D(Eigen::all, g.dd_h) * g.D(Eigen::all, g.dd_g).transpose();
+    for (const auto& [p, q] : g.sd) g.off.col(g.singles[p].row) += g.singles[p].value * h.D.col(q);
+    for (const auto& [p, q] : g.ds) g.off.row(h.singles[q].row) += h.singles[q].value * g.D.col(p).transpose();
+    for (const auto& [p, q] : g.ss) g.off(h.singles[q].row, g.singles[p].row) += h.singles[q].value * g.singles[p].value;
+  }
+  return true;
+}
+
+bool EqualityKKT::factorize(const double* values) {
+  factored_ = false;
+  min_pivot_ = 0.0;
+  if (!assemble(values)) return false;
+  min_pivot_ = 1.0;
+  for (std::size_t j = 0; j < groups_.size(); ++j) {  // block Cholesky, one group after the other
+    Group& g = groups_[j];
+    if (j > 0) g.A.selfadjointView<Eigen::Lower>().rankUpdate(groups_[j - 1].below, -1.0);
+    g.L.compute(g.A);
+    if (g.L.info() == Eigen::Success) min_pivot_ = std::min(min_pivot_, g.L.matrixLLT().diagonal().minCoeff());
+    // S has a unit diagonal: a pivot below 1e-7 means cond(S) beyond ~1e14, where an exactly singular S
+    // (pivots ~√ε = 1e-8) cannot be told apart and refinement would not converge: rank-deficient.
+    if (g.L.info() != Eigen::Success || !(min_pivot_ > 1e-7)) return false;
+    if (j + 1 < groups_.size()) g.below = g.L.matrixL().solve(g.off.transpose()).transpose();
+  }
+  factored_ = true;
+  W_.resize(n_, 0);
+  sigma_ = 1.0;
+  return true;
+}
+
+EqualityKKT::Mat EqualityKKT::scaled_times(const Mat& X) const {
+  Mat out(m_, X.cols());
+  for (const Group& g : groups_) {
+    auto o = out.middleRows(g.row0, g.rows);
+    o.noalias() = g.D * X(g.dense_cols, Eigen::all);
+    for (const Single& s : g.singles) o.row(s.row) += s.value * X.row(s.col);
+  }
+  return out;
+}
+
+EqualityKKT::Mat EqualityKKT::scaled_transpose_times(const Mat& Y) const {
+  Mat out = Mat::Zero(n_, Y.cols()), t;
+  for (const Group& g : groups_) {
+    const auto y = Y.middleRows(g.row0, g.rows);
+    t.noalias() = g.D.transpose() * y;
+    for (std::size_t p = 0; p < g.dense_cols.size(); ++p) out.row(g.dense_cols[p]) += t.row(static_cast<Index>(p));
+    for (const Single& s : g.singles) out.row(s.col) += s.value * y.row(s.row);
+  }
+  return out;
+}
+
+void EqualityKKT::solve_normal(Mat& X) const {
+  for (std::size_t j = 0; j < groups_.size(); ++j) {
+    const Group& g = groups_[j];
+    if (j > 0) {
+      const Group& p = groups_[j - 1];
+      X.middleRows(g.row0, g.rows).noalias() -= p.below * X.middleRows(p.row0, p.rows);
+    }
+    g.L.matrixL().solveInPlace(X.middleRows(g.row0, g.rows));
+  }
+  for (std::size_t j = groups_.size(); j-- > 0;) {
+    const Group& g = groups_[j];
+    if (j + 1 < groups_.size()) {
+      const Group& h = groups_[j + 1];
+      X.middleRows(g.row0, g.rows).noalias() -= g.below.transpose() * X.middleRows(h.row0, h.rows);
+    }
+    g.L.matrixU().solveInPlace(X.middleRows(g.row0, g.rows));
+  }
+}
+
+// [σI Jᵀ; J 0][a; b] = [r1; r2]: with b = D b̃, S b̃ = D J r1 − σ D r2 and a = (r1 − Jᵀ b)/σ.
+void EqualityKKT::solve_sigma(double sigma, const Mat& R1, const Mat& R2, Mat& A, Mat& Bm) const {
+  Mat bs = scaled_times(R1) - sigma * (d_.asDiagonal() * R2);
+  solve_normal(bs);
+  A = (R1 - scaled_transpose_times(bs)) / sigma;
+  Bm = d_.asDiagonal() * bs;
+}
+
+void EqualityKKT::solve_low_rank(const Mat& R1, const Mat& R2, Mat& A, Mat& Bm) const {
+  solve_sigma(sigma_, R1, R2, A, Bm);
+  if (W_.cols() == 0) return;
+  const Mat z = cap_.solve(W_.transpose() * A);
+  A.noalias() += Wa_ * z;
+  Bm.noalias() += Wb_ * z;
+}
+
+void EqualityKKT::apply(double sigma, bool low_rank, const Mat& A, const Mat& Bm, Mat& Y1, Mat& Y2) const {
+  const Vec d_inv = d_.cwiseInverse();
+  Y1 = sigma * A + scaled_transpose_times(d_inv.asDiagonal() * Bm);
+  if (low_rank && W_.cols() > 0) Y1.noalias() -= W_ * c_inv_lu_.solve(W_.transpose() * A);
+  Y2 = d_inv.asDiagonal() * scaled_times(A);
+}
+
+EqualityKKT::Vec EqualityKKT::multiply(const Vec& x) const {
+  if (x.size() != n_) throw std::invalid_argument("x must have length n");
+  return d_.cwiseInverse().asDiagonal() * scaled_times(x);
+}
+
+EqualityKKT::Vec EqualityKKT::multiply_transpose(const Vec& y) const {
+  if (y.size() != m_) throw std::invalid_argument("y must have length m");
+  return scaled_transpose_times(d_.cwiseInverse().asDiagonal() * y);
+}
+
+bool EqualityKKT::set_hessian(double sigma, const Mat& W, const Mat& C_inv) {
+  if (!factored_) throw std::logic_error("EqualityKKT::set_hessian before a successful factorize");
+  if (!(sigma > 0.0) || !std::isfinite(sigma)) throw std::invalid_argument("sigma must be positive and finite");
+  if (W.rows() != n_ || C_inv.rows() != W.cols() || C_inv.cols() != W.cols())
+    throw std::invalid_argument("W must be n x k and C_inv k x k");
+  sigma_ = sigma;
+  W_ = W;
+  if (W.cols() == 0) return true;
+  solve_sigma(sigma, W, Mat::Zero(m_, W.cols()), Wa_, Wb_);
+  // K = K0 − U C Uᵀ with U = [W; 0]: K⁻¹ = K0⁻¹ + K0⁻¹U (C⁻¹ − Uᵀ K0⁻¹ U)⁻¹ Uᵀ K0⁻¹.
+  const Mat cap = C_inv - W.transpose() * Wa_;
+  cap_.compute(cap);
+  c_inv_lu_.compute(C_inv);
+
+  const double tiny = 1e-14 * std::max(1.0, cap.cwiseAbs().maxCoeff());
+  return cap_.matrixLU().diagonal().cwiseAbs().minCoeff() > tiny;
+}
+
+double EqualityKKT::backward_error(const Mat& R1, const Mat& R2, const Mat& A, const Mat& Bm, const Mat& E1,
+                                   const Mat& E2) const {
+  // T1 = σ|A| + |J|ᵀ|Bm| (+ |low-rank A|), T2 = D |J| |A|.
+  // |K||x| with |J| from the scaled blocks (|J| = D⁻¹|D J|); the low-rank term by its computed size.
+  const Vec d_inv = d_.cwiseInverse();
+  Mat T1 = sigma_ * A.cwiseAbs(), T2 = Mat::Zero(m_, A.cols()), t;
+  const Mat Bu = d_inv.asDiagonal() * Bm.cwiseAbs();
+  for (const Group& g : groups_) {
+    auto t2 = T2.middleRows(g.row0, g.rows);
+    t2.noalias() = g.D.cwiseAbs() * A(g.dense_cols, Eigen::all).cwiseAbs();
+    for (const Single& s : g.singles) t2.row(s.row) += std::abs(s.value) * A.row(s.col).cwiseAbs();
+    t.noalias() = g.D.cwiseAbs().transpose() * Bu.middleRows(g.row0, g.rows);
+    for (std::size_t p = 0; p < g.dense_cols.size(); ++p) T1.row(g.dense_cols[p]) += t.row(static_cast<Index>(p));
+    for (const Single& s : g.singles) T1.row(s.col) += std::abs(s.value) * Bu.row(g.row0 + s.row);
+  }
+  if (W_.cols() > 0) T1 += (W_ * c_inv_lu_.solve(W_.transpose() * A)).cwiseAbs();
+  // Normwise per block row; the constraint rows in the scaling of S (unit row norms, T2 already so).
+  const double s1 = (T1 + R1.cwiseAbs()).maxCoeff();
+  const double s2 = (T2 + d_.asDiagonal() * R2.cwiseAbs()).maxCoeff();
+  const double e1 = E1.cwiseAbs().maxCoeff(), e2 = (d_.asDiagonal() * E2).cwiseAbs().maxCoeff();
+  return std::max(e1 > 0.0 ? e1 / s1 : 0.0, e2 > 0.0 ? e2 / s2 : 0.0);
+}
+
+double EqualityKKT::solve(const Mat& R1, const Mat& R2, Mat& A, Mat& Bm, int refine) const {
+  if (!factored_) throw std::logic_error("EqualityKKT::solve before a successful factorize");
+  solve_low_rank(R1, R2, A, Bm);
+  double error = INFINITY;
+  Mat Y1, Y2, dA, dB;
+  for (int it = 0;; ++it) {
+    apply(sigma_, true, A, Bm, Y1, Y2);
+    Y1 = R1 - Y1;
+    Y2 = R2 - Y2;
+    const double e = backward_error(R1, R2, A, Bm, Y1, Y2);
+    if (it > 0 && e > 0.5 * error) {  // refinement stopped gaining: keep the better iterate
+      if (e > error) {
+        A -= dA;
+        Bm -= dB;
+      } else {
+        error = e;
+      }
+      break;
+    }
+    error = e;
+    if (it == refine || error < 1e-15) break;
+    solve_low_rank(Y1, Y2, dA, dB);
+    A += dA;
+    Bm += dB;
+  }
+  return error;
+}
+
+EqualityKKT::Vec EqualityKKT::least_squares_multipliers(const Vec& g, int refine) const {
+  if (!factored_) throw std::logic_error("EqualityKKT::least_squares_multipliers before a successful factorize");
+  // [I Jᵀ; J 0][a; b] = [−g; 0] gives a = −(g + Jᵀb) orthogonal to J's rows: b is the least-squares λ.
+  const Mat R1 = -g, R2 = Mat::Zero(m_, 1);
+  Mat A, Bm, Y1, Y2, dA, dB;
+  solve_sigma(1.0, R1, R2, A, Bm);
+  for (int it = 0; it < refine; ++it) {
+    apply(1.0, false, A, Bm, Y1, Y2);
+    solve_sigma(1.0, R1 - Y1, R2 - Y2, dA, dB);
+    A += dA;
+    Bm += dB;
+  }
+  return Bm.col(0);
+}
+
+}  // namespace umdms

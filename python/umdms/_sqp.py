@@ -1,0 +1,146 @@
+"""A full-step SQP for min f(x) s.t. c(x) = 0 (no bounds) with a limited-memory BFGS Hessian: what Ipopt
+does on these NLPs with ``accept_every_trial_step`` (same update, same multiplier re-estimate, the same
+iterates to ~1e-10), on a KKT solve that knows the problem has no inequalities.
+
+Why: on the DMS NLP Ipopt's own work (MUMPS on the (n + m)² augmented system, once per iteration, and
+up to 2·history back-solves) took 0.14 s of a 0.22 s solve at N = 80. Here each iteration costs one
+sparse Cholesky of the row-scaled J Jᵀ (:class:`umdms._core.EqualityKKT`), a few milliseconds.
+
+The L-BFGS matrix is Ipopt's: B₀ = σ I with σ = sᵀy/sᵀs of the newest pair (1 before the first),
+y = ∇ₓL(x⁺, λ⁺) − ∇ₓL(x, λ⁺), pairs with sᵀy ≤ √ε ‖s‖‖y‖ skipped. As Ipopt's ``recalc_y`` does for
+limited-memory runs, the multipliers of a new iterate are re-estimated by least squares when the
+previous iterate had ‖c‖∞ ≤ 1e-6 (so a solve ends with one Newton step past that point). The NLP is
+scaled as Ipopt's default gradient-based scaling does (objective and each constraint by
+min(1, 100/‖gradient‖∞) at x0); the scaled problem is what the iteration sees, and the convergence
+test is Ipopt's: scaled ‖c‖∞ ≤ tol and scaled ‖∇ₓL‖∞ / s_d ≤ tol (s_d = max(100, ‖λ‖₁/m)/100), the
+unscaled ‖c‖∞ ≤ constr_viol_tol and ‖∇ₓL‖∞ ≤ dual_inf_tol. The progress callback gets the scaled
+violation and dual infeasibility, as from Ipopt.
+
+There is no globalization beyond halving a step whose evaluation fails: callers fall back to Ipopt's
+filter line search when this returns a failure.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Callable, Mapping, Optional
+
+import numpy as np
+
+from . import _core
+
+__all__ = ["solve", "DEFAULTS"]
+
+DEFAULTS = {"tol": 1e-8, "constr_viol_tol": 1e-4, "dual_inf_tol": 1.0, "max_iter": 100,
+            "limited_memory_max_history": 6, "nlp_scaling_max_gradient": 100.0,
+            "recalc_y_feas_tol": 1e-6, "refine": 10, "max_step_halvings": 10, "diverging_iterates_tol": 1e20}
+_MESSAGES = {0: "Optimal solution found.", -1: "Maximum number of iterations exceeded.",
+             -3: "Error in step computation.", 4: "Iterates diverging; problem might be unbounded.",
+             5: "Stopping optimization at current point as requested by user.",
+             -13: "Invalid number (NaN or Inf) in an NLP function or derivative."}
+
+
+class _Memory:
+    """The newest limited-memory pairs (s, y) and the compact form B = σI − W C Wᵀ."""
+
+    def __init__(self, n: int, history: int) -> None:
+        self.S, self.Y, self.history, self.sigma = [], [], history, 1.0
+        self.n = n
+
+    def update(self, s: np.ndarray, y: np.ndarray) -> bool:
+        sy = float(s @ y)
+        if not sy > math.sqrt(np.finfo(float).eps) * np.linalg.norm(s) * np.linalg.norm(y):
+            return False
+        self.S.append(s)
+        self.Y.append(y)
+        if len(self.S) > self.history:
+            self.S.pop(0)
+            self.Y.pop(0)
+        self.sigma = min(max(sy / float(s @ s), 1e-8), 1e8)
+        return True
+
+    def compact(self) -> tuple[float, np.ndarray, np.ndarray]:
+        if not self.S:
+            return self.sigma, np.zeros((self.n, 0)), np.zeros((0, 0))
+        S, Y = np.column_stack(self.S), np.column_stack(self.Y)
+        SY = S.T @ Y
+        L = np.tril(SY, -1)
+        C_inv = np.block([[self.sigma * (S.T @ S), L], [L.T, -np.diag(np.diag(SY))]])
+        return self.sigma, np.hstack([self.sigma * S, Y]), C_inv
+
+
+def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable[[np.ndarray], Mapping[str, Any]],
+          x0: np.ndarray, options: Optional[Mapping[str, Any]] = None,
+          intermediate: Optional[Callable[[int, float, float, float, np.ndarray], bool]] = None,
+          threads: int = 1) -> tuple[int, np.ndarray, float, str]:
+    """Same contract as :func:`umdms._ipopt.solve` (evaluate, intermediate, the returned (status, x, f,
+    message) with Ipopt's status codes); ``options`` are keys of :data:`DEFAULTS`; ``threads`` for the
+    KKT factorization. Raises ValueError for an unknown option."""
+    opts = dict(DEFAULTS)
+    for key, value in (options or {}).items():
+        if key not in DEFAULTS:
+            raise ValueError(f"sqp option {key!r} is unknown; known: {sorted(DEFAULTS)}")
+        opts[key] = value
+    rows32, cols32 = np.ascontiguousarray(rows, dtype=np.int32), np.ascontiguousarray(cols, dtype=np.int32)
+    kkt = _core.EqualityKKT(m, n, rows32, cols32, threads)
+    memory = _Memory(n, int(opts["limited_memory_max_history"]))
+    x, lam = np.array(x0, dtype=float, copy=True), np.zeros(m)
+    out = evaluate(x)
+    if not out["ok"]:
+        return -13, x, math.nan, "the NLP evaluation failed at the initial point"
+    # Ipopt's gradient-based scaling, fixed at x0: f̃ = df·f, c̃ = dc∘c (λ below belongs to c̃).
+    max_grad = float(opts["nlp_scaling_max_gradient"])
+    g0 = float(np.abs(out["grad"]).max())
+    df = min(1.0, max_grad / g0) if g0 > 0 else 1.0
+    row_max = np.zeros(m)
+    np.maximum.at(row_max, rows32, np.abs(np.asarray(out["jac"])))
+    dc = np.minimum(1.0, max_grad / np.maximum(row_max, 1e-300))
+    dc_rows = dc[rows32]
+
+    def scaled(o: Mapping[str, Any]) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        return df * float(o["f"]), df * np.asarray(o["grad"]), dc * np.asarray(o["c"]), np.asarray(o["jac"]) * dc_rows
+
+    grad_l_old: Optional[np.ndarray] = None  # ∇ₓL̃(x_prev, λ⁺) for the next pair
+    step: Optional[np.ndarray] = None
+    previous_inf_pr = math.inf
+    f, g, c, jac = scaled(out)
+    for it in range(int(opts["max_iter"]) + 1):
+        if not (np.isfinite(f) and np.all(np.isfinite(g)) and np.all(np.isfinite(c)) and np.all(np.isfinite(jac))):
+            return -13, x, f / df, _MESSAGES[-13]
+        if not kkt.factorize(jac, rows32.size):
+            return -3, x, f / df, _MESSAGES[-3] + " The constraint Jacobian is rank-deficient."
+        if step is not None and grad_l_old is not None:
+            memory.update(step, g + kkt.multiply_transpose(lam) - grad_l_old)
+        inf_pr = float(np.abs(c).max())
+        if previous_inf_pr <= opts["recalc_y_feas_tol"]:
+            lam = kkt.least_squares_multipliers(g, int(opts["refine"]))
+        previous_inf_pr = inf_pr
+        inf_du = float(np.abs(g + kkt.multiply_transpose(lam)).max())
+        s_d = max(100.0, float(np.abs(lam).sum()) / m) / 100.0
+        if intermediate is not None and not intermediate(it, f / df, inf_pr, inf_du, x):
+            return 5, x, f / df, _MESSAGES[5]
+        if (max(inf_pr, inf_du / s_d) <= opts["tol"] and float(np.abs(c / dc).max()) <= opts["constr_viol_tol"]
+                and inf_du / df <= opts["dual_inf_tol"]):
+            return 0, x, f / df, _MESSAGES[0]
+        if it == opts["max_iter"]:
+            return -1, x, f / df, _MESSAGES[-1]
+        if float(np.abs(x).max()) > opts["diverging_iterates_tol"]:
+            return 4, x, f / df, _MESSAGES[4]
+        sigma, W, C_inv = memory.compact()
+        if not kkt.set_hessian(sigma, W, C_inv):
+            memory = _Memory(n, memory.history)  # a degenerate memory: start it again
+            kkt.set_hessian(1.0, np.zeros((n, 0)), np.zeros((0, 0)))
+        dx, lam_new, residual = kkt.solve(-g[:, None], -c[:, None], int(opts["refine"]))
+        if not residual < 1e-10:
+            return -3, x, f / df, _MESSAGES[-3] + f" The KKT solve has a backward error of {residual:.1e}."
+        dx, lam_new = dx[:, 0], lam_new[:, 0]
+        for _ in range(int(opts["max_step_halvings"]) + 1):
+            out_new = evaluate(x + dx)
+            if out_new["ok"]:
+                break
+            dx, lam_new = 0.5 * dx, 0.5 * (lam + lam_new)
+        else:
+            return -3, x, f / df, _MESSAGES[-3] + " The NLP evaluation failed along the step."
+        grad_l_old = g + kkt.multiply_transpose(lam_new)
+        x, lam, step = x + dx, lam_new, dx
+        f, g, c, jac = scaled(out_new)
+    return -1, x, f / df, _MESSAGES[-1]  # pragma: no cover - the loop returns at it == max_iter

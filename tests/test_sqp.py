@@ -1,0 +1,200 @@
+"""The SQP's KKT solver against dense linear algebra, the SQP against closed forms and against Ipopt."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import umdms
+from umdms import _core, _sqp
+from umdms.examples import cart_three_arms_problem
+from umdms.shooting import resolve_nlp_solver, rigid_motion
+
+PROBLEM = cart_three_arms_problem()
+RNG = np.random.default_rng(7)
+
+
+def banded_jacobian(m, n, rng, dense_row=False):
+    """A random J (m × n) with the pattern of a time-ordered NLP: row block k touches columns of nodes k
+    and k + 1 (dense on node k, a −I-like single entry and a few dense columns on node k + 1)."""
+    rows, cols, vals = [], [], []
+    nb = 5  # variables per node
+    for i in range(m):
+        k = i // 4
+        for j in range(nb * k, min(n, nb * k + nb)):
+            rows.append(i), cols.append(j), vals.append(rng.normal())
+        if nb * (k + 1) + i % 4 < n:
+            rows.append(i), cols.append(nb * (k + 1) + i % 4), vals.append(-1.0)
+    if dense_row:
+        rows += [m - 1] * n
+        cols += list(range(n))
+        vals += list(rng.normal(size=n))
+    return np.array(rows, np.int32), np.array(cols, np.int32), np.array(vals)
+
+
+def dense(m, n, rows, cols, vals):
+    J = np.zeros((m, n))
+    np.add.at(J, (rows, cols), vals)
+    return J
+
+
+def lbfgs_pairs(n, k, rng):
+    """σ, W, C⁻¹ of a compact L-BFGS matrix from k pairs with sᵀy > 0 (an SPD model Hessian)."""
+    H = np.diag(rng.uniform(0.5, 5.0, n))
+    S = rng.normal(size=(n, k))
+    Y = H @ S
+    sigma = float(Y[:, -1] @ S[:, -1] / (S[:, -1] @ S[:, -1]))
+    SY = S.T @ Y
+    L = np.tril(SY, -1)
+    C_inv = np.block([[sigma * S.T @ S, L], [L.T, -np.diag(np.diag(SY))]])
+    W = np.hstack([sigma * S, Y])
+    return sigma, W, C_inv
+
+
+@pytest.mark.parametrize("k, dense_row", [(0, False), (3, False), (3, True)])
+def test_kkt_solve_matches_a_dense_solve(k, dense_row):
+    m, n = 38, 55
+    rows, cols, vals = banded_jacobian(m, n, RNG, dense_row)
+    kkt = _core.EqualityKKT(m, n, rows, cols, 2)
+    assert sum(kkt.group_sizes) == m and (len(kkt.group_sizes) <= 2) == dense_row  # a dense row couples all
+    assert kkt.factorize(vals, vals.size)
+    sigma, W, C_inv = lbfgs_pairs(n, k, RNG) if k else (2.5, np.zeros((n, 0)), np.zeros((0, 0)))
+    assert kkt.set_hessian(sigma, W, C_inv)
+    J = dense(m, n, rows, cols, vals)
+    B = sigma * np.eye(n) - (W @ np.linalg.solve(C_inv, W.T) if k else 0)
+    K = np.block([[B, J.T], [J, np.zeros((m, m))]])
+    r1, r2 = RNG.normal(size=(n, 2)), RNG.normal(size=(m, 2))
+    a, b, error = kkt.solve(r1, r2, 5)
+    ref = np.linalg.solve(K, np.vstack([r1, r2]))
+    assert error < 1e-13
+    assert np.max(np.abs(np.vstack([a, b]) - ref)) < 1e-10 * np.max(np.abs(ref))
+    assert np.allclose(kkt.multiply(r1[:, 0]), J @ r1[:, 0], rtol=1e-13, atol=1e-13)
+    assert np.allclose(kkt.multiply_transpose(r2[:, 0]), J.T @ r2[:, 0], rtol=1e-13, atol=1e-13)
+
+
+def test_least_squares_multipliers_match_lstsq():
+    m, n = 30, 45
+    rows, cols, vals = banded_jacobian(m, n, RNG)
+    kkt = _core.EqualityKKT(m, n, rows, cols)
+    assert kkt.factorize(vals, vals.size)
+    g = RNG.normal(size=n)
+    ref = np.linalg.lstsq(dense(m, n, rows, cols, vals).T, -g, rcond=None)[0]
+    assert np.max(np.abs(kkt.least_squares_multipliers(g, 3) - ref)) < 1e-11 * np.max(np.abs(ref))
+
+
+def test_a_rank_deficient_jacobian_is_reported():
+    m, n = 12, 20
+    rows, cols, vals = banded_jacobian(m, n, RNG)
+    J = dense(m, n, rows, cols, vals)
+    J[5] = J[4]  # two equal rows (same pattern: rows 4 and 5 share a block)
+    r, c = np.nonzero(J)
+    kkt = _core.EqualityKKT(m, n, r.astype(np.int32), c.astype(np.int32))
+    assert not kkt.factorize(J[r, c], r.size)
+    with pytest.raises(ValueError, match="outside"):
+        _core.EqualityKKT(m, n, np.array([m], np.int32), np.array([0], np.int32))
+
+
+def test_the_benchmark_kkt_groups_are_the_shooting_nodes():
+    """Row groups = c_kin with node 0, then one node's c_tr and c_cont each: O(N) blocks of 35 rows."""
+    N = 20
+    t = np.linspace(PROBLEM.t0, PROBLEM.tf, N + 1)
+    rigid = rigid_motion(PROBLEM, t)
+    nlp = _core.ShootingNLP(PROBLEM.model.core, N, 3, PROBLEM.t0, PROBLEM.tf, 0.8, 1e-12, 25, 1, True,
+                            PROBLEM.trajectory(t), PROBLEM.objective_terms(N, rigid.q))
+    rows, cols = nlp.jacobian_structure()
+    kkt = _core.EqualityKKT(nlp.n_constraints, nlp.n_variables, rows, cols)
+    sizes = kkt.group_sizes
+    nx = 2 * PROBLEM.model.nq + PROBLEM.model.n_inputs
+    assert sizes[2:-1] == [nx] * (N - 1) and sum(sizes) == nlp.n_constraints
+    assert kkt.max_dense_columns <= nx + PROBLEM.model.n_inputs
+
+
+def test_sqp_solves_an_equality_constrained_problem_to_its_closed_form():
+    """min ½ xᵀQx + pᵀx on a sphere and a hyperplane: the result satisfies the KKT conditions (with the
+    least-squares multipliers, computed here densely) and the second-order condition of a minimum."""
+    n = 6
+    Q = np.diag(np.arange(1.0, n + 1))
+    p = np.linspace(-1, 1, n)
+    rows = np.array([0] * n + [1] * n, np.int32)
+    cols = np.array(list(range(n)) * 2, np.int32)
+
+    def evaluate(x):
+        c = np.array([x @ x - 2.0, x.sum() - 1.0])
+        jac = np.concatenate([2 * x, np.ones(n)])
+        return {"ok": True, "f": 0.5 * x @ Q @ x + p @ x, "grad": Q @ x + p, "c": c, "jac": jac}
+
+    status, x, f, message = _sqp.solve(n, 2, rows, cols, evaluate, np.linspace(0.2, 0.9, n),
+                                       {"tol": 1e-8, "constr_viol_tol": 1e-10})
+    assert status == 0, message
+    out = evaluate(x)
+    J = np.vstack([2 * x, np.ones(n)])
+    lam = np.linalg.lstsq(J.T, -out["grad"], rcond=None)[0]
+    assert np.max(np.abs(out["c"])) < 1e-10
+    assert np.max(np.abs(out["grad"] + J.T @ lam)) < 1e-8
+    # second-order: the reduced Hessian of the Lagrangian is positive definite (a minimum)
+    Z = np.linalg.svd(J)[2][2:].T
+    assert np.linalg.eigvalsh(Z.T @ (Q + 2 * lam[0] * np.eye(n)) @ Z).min() > 0
+
+
+def test_sqp_reports_iteration_limits_and_failed_evaluations():
+    rows, cols = np.array([0], np.int32), np.array([0], np.int32)
+
+    def evaluate(x):
+        return {"ok": True, "f": float(np.cos(3 * x[0]) + x[1] ** 2), "grad": np.array([-3 * np.sin(3 * x[0]), 2 * x[1]]),
+                "c": np.array([x[0] ** 3 - 0.5]), "jac": np.array([3 * x[0] ** 2])}
+
+    status, x, f, message = _sqp.solve(2, 1, rows, cols, evaluate, np.array([1.0, 1.0]), {"max_iter": 1})
+    assert status == -1 and "Maximum number of iterations" in message
+    status, *_ , message = _sqp.solve(2, 1, rows, cols, lambda x: {**evaluate(x), "ok": False}, np.ones(2))
+    assert status == -13 and "initial point" in message
+    with pytest.raises(ValueError, match="sqp option 'mu_init' is unknown"):
+        _sqp.solve(2, 1, rows, cols, evaluate, np.ones(2), {"mu_init": 0.1})
+
+
+def test_sqp_and_ipopt_take_the_same_iterates_on_the_benchmark():
+    """The SQP is Ipopt's full-step iteration: same history, same solution, fewer seconds."""
+    sqp = umdms.solve_dms(PROBLEM, N=40, M=5, threads=2, progress=False, nlp_solver="sqp")
+    ipopt = umdms.solve_dms(PROBLEM, N=40, M=5, threads=2, progress=False, nlp_solver="ipopt")
+    assert sqp.success and ipopt.success and sqp.settings["nlp_solver"] == "sqp"
+    assert ipopt.settings["nlp_solver"] == "ipopt" and sqp.iterations == ipopt.iterations
+    for a, b in zip(sqp.history, ipopt.history):
+        assert abs(a["objective"] - b["objective"]) <= 1e-9 * max(abs(b["objective"]), 1e-12)
+        assert abs(a["inf_pr"] - b["inf_pr"]) <= 1e-6 * b["inf_pr"] + 1e-12
+    scale = np.max(np.abs(ipopt.u_nodes))
+    assert np.max(np.abs(sqp.u_nodes - ipopt.u_nodes)) <= 1e-9 * scale
+    assert np.max(np.abs(sqp.q_nodes - ipopt.q_nodes)) <= 1e-11
+    assert sqp.output_error()["nodes_max"] <= 1e-10
+
+
+def test_sqp_one_and_two_threads_are_equal():
+    one = umdms.solve_dms(PROBLEM, N=30, M=5, threads=1, progress=False, nlp_solver="sqp")
+    two = umdms.solve_dms(PROBLEM, N=30, M=5, threads=2, progress=False, nlp_solver="sqp")
+    assert one.iterations == two.iterations
+    for name in ("q_nodes", "v_nodes", "u_nodes"):
+        assert np.array_equal(getattr(one, name), getattr(two, name)), name
+
+
+def test_ipopt_takes_over_where_the_sqp_linear_algebra_fails(monkeypatch):
+    def broken(*args, **kwargs):
+        return -3, np.array(args[5], copy=True), float("nan"), "Error in step computation. (test)"
+
+    monkeypatch.setattr(_sqp, "solve", broken)
+    sol = umdms.solve_dms(PROBLEM, N=20, M=5, threads=1, progress=False)
+    assert sol.success and sol.settings["nlp_solver"] == "ipopt"
+    assert "the SQP failed (Error in step computation. (test)); solved again with Ipopt (full steps)" in sol.message
+
+
+def test_which_solver_auto_picks():
+    assert resolve_nlp_solver("auto", "auto", {}) == "sqp"
+    assert resolve_nlp_solver("auto", "auto", {"tol": 1e-8, "max_iter": 5}) == "sqp"
+    assert resolve_nlp_solver("auto", "filter", {}) == "ipopt"
+    assert resolve_nlp_solver("auto", "auto", {"print_level": 5}) == "ipopt"
+    assert resolve_nlp_solver("ipopt", "auto", {}) == "ipopt"
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"nlp_solver": "newton"}, "nlp_solver must be one of"),
+    ({"nlp_solver": "sqp", "line_search": "filter"}, "needs nlp_solver='ipopt'"),
+])
+def test_bad_solver_choices_raise(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        umdms.solve_dms(PROBLEM, N=10, progress=False, **kwargs)
