@@ -1,9 +1,11 @@
-"""DMS solve of the benchmark: time, iterations and the split evaluation / Ipopt, 1 and 2 threads,
-for N = 40 … 320 (M = 5), plus the speed-up of one NLP evaluation (all intervals with sensitivities)
-on 2 threads against 1, timed in the same run. Medians of repeats.
+"""DMS solve of the benchmark: time, iterations and the split evaluation / NLP solver, 1 and 2 threads,
+for N = 40 … 1280 (M = 5), with Ipopt and with the SQP (same iterates, own KKT solve) and their
+ratio, plus the speed-up of one NLP evaluation (all intervals with sensitivities) on 2 threads
+against 1, timed in the same run. Medians of repeats. "used" names the solver that produced the
+result (the SQP hands over to Ipopt where its linear algebra fails).
 
     python bench/bench_solve.py [--N 40 80 160 320 640 1280] [--M 5] [--repeats 5] [--threads 1 2]
-                                [--line-search auto filter]
+                                [--line-search auto filter] [--nlp-solver ipopt sqp]
 """
 from __future__ import annotations
 
@@ -41,26 +43,34 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--line-search", nargs="+", default=["auto"], choices=["auto", "filter", "none"])
+    ap.add_argument("--nlp-solver", nargs="+", default=["ipopt", "sqp"], choices=["ipopt", "sqp"])
     args = ap.parse_args()
     problem = cart_three_arms_problem()
     umdms.solve_dms(problem, N=20, M=args.M, threads=1, progress=False)  # warm up imports and caches
 
     print(f"DMS, cart_three_arms, M = {args.M}, rho_inf = 0.8, tol = 1e-6; medians of {args.repeats} solves")
-    print(f"{'N':>5s} {'line search':>11s} {'thr':>4s} {'solve [s]':>10s} {'iter':>5s} {'evals':>6s} {'eval [s]':>9s} "
-          f"{'Ipopt+py [s]':>13s} {'guess [s]':>10s} {'1 eval [ms]':>12s}")
+    print(f"{'N':>5s} {'line search':>11s} {'solver':>6s} {'used':>6s} {'thr':>4s} {'solve [s]':>10s} {'iter':>5s} "
+          f"{'evals':>6s} {'eval [s]':>9s} {'NLP solver+py [s]':>18s} {'guess [s]':>10s} {'1 eval [ms]':>12s}")
     for N in args.N:
-        evals = {}
-        for ls, th in ((ls, th) for ls in args.line_search for th in args.threads):
+        evals, totals = {}, {}
+        for ls, solver, th in ((ls, sv, th) for ls in args.line_search for th in args.threads
+                               for sv in args.nlp_solver):
+            if solver == "sqp" and ls == "filter":
+                continue
             reps = args.repeats if N <= 320 else 1  # one solve at N = 1280 takes seconds
-            runs = [umdms.solve_dms(problem, N=N, M=args.M, threads=th, progress=False, line_search=ls)
-                    for _ in range(reps)]
+            runs = [umdms.solve_dms(problem, N=N, M=args.M, threads=th, progress=False, line_search=ls,
+                                    nlp_solver=solver) for _ in range(reps)]
             med = lambda key: statistics.median(r.timings[key] for r in runs)
             if th not in evals:
                 evals[th] = eval_time(problem, N, args.M, th, 3 * args.repeats)
             r0 = runs[0]
-            print(f"{N:5d} {ls:>11s} {th:4d} {med('total'):10.3f} {r0.iterations:5d} {r0.timings['evaluations']:6d} "
-                  f"{med('evaluation'):9.3f} {med('solver'):13.3f} {med('initial_guess'):10.4f} {evals[th] * 1e3:12.2f}"
-                  + ("" if r0.success else "  FAILED"))
+            totals[ls, solver, th] = med("total")
+            print(f"{N:5d} {ls:>11s} {solver:>6s} {r0.settings['nlp_solver']:>6s} {th:4d} {med('total'):10.3f} "
+                  f"{r0.iterations:5d} {r0.timings['evaluations']:6d} {med('evaluation'):9.3f} {med('solver'):18.3f} "
+                  f"{med('initial_guess'):10.4f} {evals[th] * 1e3:12.2f}" + ("" if r0.success else "  FAILED"))
+        for (ls, solver, th), t_sqp in totals.items():
+            if solver == "sqp" and (ls, "ipopt", th) in totals:
+                print(f"      {ls}, {th} thread(s): Ipopt / SQP solve time {totals[ls, 'ipopt', th] / t_sqp:.2f}")
         if 1 in evals:
             for th in args.threads:
                 if th != 1:

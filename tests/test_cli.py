@@ -41,7 +41,14 @@ def test_solve_writes_npz_json_and_plots(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     sol = umdms.load(out / "solution.npz")
     assert summary["iterations"] == sol.iterations and summary["success"] is True
-    assert summary["settings"]["N"] == 40
+    assert summary["settings"]["N"] == 40 and summary["settings"]["nlp_solver"] == "sqp"
+    assert "(SQP 0: Optimal solution found.)" in text
+
+
+def test_solve_with_ipopt_on_request(tmp_path, capsys):
+    assert main(["solve", "cart-three-arms", "--N", "20", "--nlp-solver", "ipopt", "--out", str(tmp_path),
+                 "--quiet"]) == 0
+    assert "(Ipopt 0: Optimal solution found.)" in capsys.readouterr().out
 
 
 def test_solve_rejects_bad_arguments(capsys):

@@ -135,6 +135,55 @@ def test_sqp_solves_an_equality_constrained_problem_to_its_closed_form():
     assert np.linalg.eigvalsh(Z.T @ (Q + 2 * lam[0] * np.eye(n)) @ Z).min() > 0
 
 
+def test_sqp_retraces_ipopts_full_step_iterates():
+    """A small nonconvex problem (a sphere and a trigonometric constraint): every iterate of the SQP
+    equals Ipopt's with accept_every_trial_step to rounding, multiplier re-estimates included."""
+    from umdms import _ipopt
+    from umdms.shooting import DEFAULT_IPOPT_OPTIONS
+
+    n, t = 8, np.linspace(-1, 2, 8)
+    rows = np.array([0] * n + [1] * n, np.int32)
+    cols = np.array(list(range(n)) * 2, np.int32)
+
+    def evaluate(x):
+        return {"ok": True, "f": float(np.sum(np.cosh(x - t)) + 0.1 * np.sum(x ** 4)),
+                "grad": np.sinh(x - t) + 0.4 * x ** 3, "c": np.array([x @ x - 2.0, np.sum(np.sin(x)) - 1.0]),
+                "jac": np.concatenate([2 * x, np.cos(x)])}
+
+    tol = {"tol": 1e-10, "constr_viol_tol": 1e-10}
+    iterates = {"sqp": [], "ipopt": []}
+    x0 = np.linspace(0.1, 0.6, n)
+    st_s, x_s, *_ = _sqp.solve(n, 2, rows, cols, evaluate, x0, tol,
+                               lambda it, f, pr, du, x: iterates["sqp"].append((x.copy(), pr, du)) or True)
+    options = {"sb": "yes", "print_level": 0, "max_iter": 50, "accept_every_trial_step": "yes",
+               "hessian_approximation": "limited-memory", **DEFAULT_IPOPT_OPTIONS, **tol}
+    st_i, x_i, *_ = _ipopt.solve(n, 2, rows, cols, evaluate, x0, options,
+                                 lambda it, f, pr, du, x: iterates["ipopt"].append((x.copy(), pr, du)) or True)
+    assert st_s == st_i == 0 and len(iterates["sqp"]) == len(iterates["ipopt"]) > 5
+    for (xs, prs, dus), (xi, pri, dui) in zip(iterates["sqp"], iterates["ipopt"]):
+        assert np.max(np.abs(xs - xi)) < 1e-12
+        assert abs(prs - pri) <= 1e-9 * pri + 1e-15 and abs(dus - dui) <= 1e-6 * dui + 1e-13
+
+
+def test_low_rank_updates_of_any_scale_and_non_finite_solves():
+    """The capacitance test is scale-free (pairs of length 1e-9 are as good as pairs of length 1), and a
+    solve that produced inf/NaN reports an infinite backward error, not a small one."""
+    m, n = 12, 20
+    rows, cols, vals = banded_jacobian(m, n, RNG)
+    kkt = _core.EqualityKKT(m, n, rows, cols)
+    assert kkt.factorize(vals, vals.size)
+    sigma, W, C_inv = lbfgs_pairs(n, 2, RNG)
+    for scale in (1.0, 1e-9):
+        S = W[:, :2] / sigma * scale
+        Y = W[:, 2:] * scale
+        SY = S.T @ Y
+        L = np.tril(SY, -1)
+        Ci = np.block([[sigma * S.T @ S, L], [L.T, -np.diag(np.diag(SY))]])
+        assert kkt.set_hessian(sigma, np.hstack([sigma * S, Y]), Ci), scale
+    *_, error = kkt.solve(np.full((n, 1), 1e308), np.full((m, 1), 1e308), 2)
+    assert error == np.inf
+
+
 def test_sqp_reports_iteration_limits_and_failed_evaluations():
     rows, cols = np.array([0], np.int32), np.array([0], np.int32)
 
@@ -159,6 +208,7 @@ def test_sqp_and_ipopt_take_the_same_iterates_on_the_benchmark():
     for a, b in zip(sqp.history, ipopt.history):
         assert abs(a["objective"] - b["objective"]) <= 1e-9 * max(abs(b["objective"]), 1e-12)
         assert abs(a["inf_pr"] - b["inf_pr"]) <= 1e-6 * b["inf_pr"] + 1e-12
+        assert abs(a["inf_du"] - b["inf_du"]) <= 1e-4 * b["inf_du"] + 1e-8
     scale = np.max(np.abs(ipopt.u_nodes))
     assert np.max(np.abs(sqp.u_nodes - ipopt.u_nodes)) <= 1e-9 * scale
     assert np.max(np.abs(sqp.q_nodes - ipopt.q_nodes)) <= 1e-11

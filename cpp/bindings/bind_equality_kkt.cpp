@@ -1,4 +1,5 @@
 // The SQP step's KKT solver (equality constraints, limited-memory Hessian) for the Python SQP driver.
+// The calls keep the GIL (milliseconds each): an object holds its factor, so it is not to be shared.
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -35,17 +36,13 @@ void bind_equality_kkt(py::module_& m) {
           "factorize",
           [](EqualityKKT& k, const Eigen::Ref<const Vec>& values, std::size_t nnz) {
             umdms::bind::check_vector(values, static_cast<Eigen::Index>(nnz), "values");
-            py::gil_scoped_release release;
-            return k.factorize(values.data());
+            return k.factorize(values.data());  // holds the GIL: one object is not safe to share
           },
           "values"_a, "nnz"_a,
           "Factor for J with these values (nnz, triplet order); False when J is rank-deficient.")
       .def(
           "set_hessian",
-          [](EqualityKKT& k, double sigma, const Mat& W, const Mat& C_inv) {
-            py::gil_scoped_release release;
-            return k.set_hessian(sigma, W, C_inv);
-          },
+          [](EqualityKKT& k, double sigma, const Mat& W, const Mat& C_inv) { return k.set_hessian(sigma, W, C_inv); },
           "sigma"_a, "W"_a, "C_inv"_a, "B = sigma I - W C W^T for the next solves (W n x k, C_inv k x k); "
           "False when the Woodbury capacitance is singular.")
       .def(
@@ -55,11 +52,7 @@ void bind_equality_kkt(py::module_& m) {
               throw std::invalid_argument("r1 must be n x p and r2 m x p");
             if (!R1.allFinite() || !R2.allFinite()) throw std::invalid_argument("right side contains NaN or inf");
             Mat A, B;
-            double res;
-            {
-              py::gil_scoped_release release;
-              res = k.solve(R1, R2, A, B, refine);
-            }
+            const double res = k.solve(R1, R2, A, B, refine);
             return py::make_tuple(A, B, res);
           },
           "r1"_a, "r2"_a, "refine"_a = 2, "(a (n x p), b (m x p), relative residual) of [B J^T; J 0][a; b] = [r1; r2].")
@@ -67,10 +60,24 @@ void bind_equality_kkt(py::module_& m) {
           "least_squares_multipliers",
           [](const EqualityKKT& k, const Eigen::Ref<const Vec>& g, int refine) {
             umdms::bind::check_vector(g, k.n_variables(), "g");
-            py::gil_scoped_release release;
             return k.least_squares_multipliers(g, refine);
           },
           "g"_a, "refine"_a = 2, "lambda (m) minimizing |g + J^T lambda|_2.")
       .def("multiply", &EqualityKKT::multiply, "x"_a, "J x (m).")
+      .def_static(
+          "transpose_times",
+          [](const Eigen::Ref<const IntVec>& rows, const Eigen::Ref<const IntVec>& cols,
+             const Eigen::Ref<const Vec>& values, const Eigen::Ref<const Vec>& y, Eigen::Index n) {
+            if (rows.size() != cols.size() || rows.size() != values.size())
+              throw std::invalid_argument("rows, cols and values must have the same length");
+            Vec out = Vec::Zero(n);
+            for (Eigen::Index k = 0; k < rows.size(); ++k) {
+              if (rows[k] < 0 || rows[k] >= y.size() || cols[k] < 0 || cols[k] >= n)
+                throw std::invalid_argument("a triplet lies outside the matrix");
+              out[cols[k]] += values[k] * y[rows[k]];
+            }
+            return out;
+          },
+          "rows"_a, "cols"_a, "values"_a, "y"_a, "n"_a, "J^T y (n) for the triplets (rows, cols, values) of J.")
       .def("multiply_transpose", &EqualityKKT::multiply_transpose, "y"_a, "J^T y (n).");
 }

@@ -263,8 +263,9 @@ bool EqualityKKT::set_hessian(double sigma, const Mat& W, const Mat& C_inv) {
   cap_.compute(cap);
   c_inv_lu_.compute(C_inv);
 
-  const double tiny = 1e-14 * std::max(1.0, cap.cwiseAbs().maxCoeff());
-  return cap_.matrixLU().diagonal().cwiseAbs().minCoeff() > tiny;
+  // Singular when its pivots span more than 14 decades (scale-free: the capacitance shrinks like ‖s‖²).
+  const Vec pivots = cap_.matrixLU().diagonal().cwiseAbs();
+  return pivots.allFinite() && pivots.minCoeff() > 1e-14 * pivots.maxCoeff();
 }
 
 double EqualityKKT::backward_error(const Mat& R1, const Mat& R2, const Mat& A, const Mat& Bm, const Mat& E1,
@@ -286,6 +287,7 @@ double EqualityKKT::backward_error(const Mat& R1, const Mat& R2, const Mat& A, c
   // Normwise per block row; the constraint rows in the scaling of S (unit row norms, T2 already so).
   const double s1 = (T1 + R1.cwiseAbs()).maxCoeff();
   const double s2 = (T2 + d_.asDiagonal() * R2.cwiseAbs()).maxCoeff();
+  if (!E1.allFinite() || !E2.allFinite() || !A.allFinite() || !Bm.allFinite()) return INFINITY;
   const double e1 = E1.cwiseAbs().maxCoeff(), e2 = (d_.asDiagonal() * E2).cwiseAbs().maxCoeff();
   return std::max(e1 > 0.0 ? e1 / s1 : 0.0, e2 > 0.0 ? e2 / s2 : 0.0);
 }
@@ -294,23 +296,25 @@ double EqualityKKT::solve(const Mat& R1, const Mat& R2, Mat& A, Mat& Bm, int ref
   if (!factored_) throw std::logic_error("EqualityKKT::solve before a successful factorize");
   solve_low_rank(R1, R2, A, Bm);
   double error = INFINITY;
-  Mat Y1, Y2, dA, dB;
+  Mat Y1, Y2, dA, dB, best_A, best_B;
   for (int it = 0;; ++it) {
     apply(sigma_, true, A, Bm, Y1, Y2);
     Y1 = R1 - Y1;
     Y2 = R2 - Y2;
     const double e = backward_error(R1, R2, A, Bm, Y1, Y2);
-    if (it > 0 && e > 0.5 * error) {  // refinement stopped gaining: keep the better iterate
-      if (e > error) {
-        A -= dA;
-        Bm -= dB;
+    if (it > 0 && !(e < 0.9 * error)) {  // refinement stopped gaining: keep the better iterate
+      if (!(e <= error)) {
+        A = best_A;
+        Bm = best_B;
       } else {
         error = e;
       }
       break;
     }
     error = e;
-    if (it == refine || error < 1e-15) break;
+    if (it == refine || error < 1e-12) break;
+    best_A = A;
+    best_B = Bm;
     solve_low_rank(Y1, Y2, dA, dB);
     A += dA;
     Bm += dB;
@@ -324,11 +328,16 @@ EqualityKKT::Vec EqualityKKT::least_squares_multipliers(const Vec& g, int refine
   const Mat R1 = -g, R2 = Mat::Zero(m_, 1);
   Mat A, Bm, Y1, Y2, dA, dB;
   solve_sigma(1.0, R1, R2, A, Bm);
-  for (int it = 0; it < refine; ++it) {
+  double previous = INFINITY;
+  for (int it = 0; it < refine; ++it) {  // until the corrections stop shrinking or reach rounding level
     apply(1.0, false, A, Bm, Y1, Y2);
     solve_sigma(1.0, R1 - Y1, R2 - Y2, dA, dB);
+    const double size = dB.cwiseAbs().maxCoeff();
+    if (size > 0.5 * previous) break;
     A += dA;
     Bm += dB;
+    previous = size;
+    if (size <= 1e-12 * Bm.cwiseAbs().maxCoeff()) break;
   }
   return Bm.col(0);
 }

@@ -8,13 +8,15 @@ sparse Cholesky of the row-scaled J Jᵀ (:class:`umdms._core.EqualityKKT`), a f
 
 The L-BFGS matrix is Ipopt's: B₀ = σ I with σ = sᵀy/sᵀs of the newest pair (1 before the first),
 y = ∇ₓL(x⁺, λ⁺) − ∇ₓL(x, λ⁺), pairs with sᵀy ≤ √ε ‖s‖‖y‖ skipped. As Ipopt's ``recalc_y`` does for
-limited-memory runs, the multipliers of a new iterate are re-estimated by least squares when the
-previous iterate had ‖c‖∞ ≤ 1e-6 (so a solve ends with one Newton step past that point). The NLP is
+limited-memory runs, the multipliers of a new iterate are re-estimated by least squares once its scaled
+‖c‖₁ < 1e-6, before the pair is formed. The NLP is
 scaled as Ipopt's default gradient-based scaling does (objective and each constraint by
 min(1, 100/‖gradient‖∞) at x0); the scaled problem is what the iteration sees, and the convergence
 test is Ipopt's: scaled ‖c‖∞ ≤ tol and scaled ‖∇ₓL‖∞ / s_d ≤ tol (s_d = max(100, ‖λ‖₁/m)/100), the
 unscaled ‖c‖∞ ≤ constr_viol_tol and ‖∇ₓL‖∞ ≤ dual_inf_tol. The progress callback gets the scaled
-violation and dual infeasibility, as from Ipopt.
+violation and dual infeasibility, as from Ipopt. Ipopt's acceptable stop (status 1: 15 iterates in a
+row within the acceptable tolerances), its reset of the memory after 2 skipped updates and its
+divergence test are here too.
 
 There is no globalization beyond halving a step whose evaluation fails: callers fall back to Ipopt's
 filter line search when this returns a failure.
@@ -31,10 +33,15 @@ from . import _core
 __all__ = ["solve", "DEFAULTS"]
 
 DEFAULTS = {"tol": 1e-8, "constr_viol_tol": 1e-4, "dual_inf_tol": 1.0, "max_iter": 100,
-            "limited_memory_max_history": 6, "nlp_scaling_max_gradient": 100.0,
-            "recalc_y_feas_tol": 1e-6, "refine": 10, "max_step_halvings": 10, "diverging_iterates_tol": 1e20}
-_MESSAGES = {0: "Optimal solution found.", -1: "Maximum number of iterations exceeded.",
-             -3: "Error in step computation.", 4: "Iterates diverging; problem might be unbounded.",
+            "acceptable_tol": 1e-6, "acceptable_iter": 15, "acceptable_constr_viol_tol": 1e-2,
+            "acceptable_dual_inf_tol": 1e10, "limited_memory_max_history": 6, "limited_memory_max_skipping": 2,
+            "nlp_scaling_max_gradient": 100.0, "nlp_scaling_min_value": 1e-8, "recalc_y_feas_tol": 1e-6,
+            "diverging_iterates_tol": 1e20, "refine": 10, "max_step_halvings": 10}
+# The options above that are Ipopt's too (same meaning); "refine" and "max_step_halvings" are ours.
+IPOPT_NAMES = tuple(k for k in DEFAULTS if k not in ("refine", "max_step_halvings"))
+_MESSAGES = {0: "Optimal solution found.", 1: "Solved to acceptable level.",
+             -1: "Maximum number of iterations exceeded.", -3: "Error in step computation.",
+             4: "Iterates diverging; problem might be unbounded.",
              5: "Stopping optimization at current point as requested by user.",
              -13: "Invalid number (NaN or Inf) in an NLP function or derivative."}
 
@@ -42,14 +49,24 @@ _MESSAGES = {0: "Optimal solution found.", -1: "Maximum number of iterations exc
 class _Memory:
     """The newest limited-memory pairs (s, y) and the compact form B = σI − W C Wᵀ."""
 
-    def __init__(self, n: int, history: int) -> None:
-        self.S, self.Y, self.history, self.sigma = [], [], history, 1.0
-        self.n = n
+    def __init__(self, n: int, history: int, max_skipping: int) -> None:
+        self.n, self.history, self.max_skipping = n, history, max_skipping
+        self.reset()
+
+    def reset(self) -> None:
+        self.S, self.Y, self.sigma, self.skipped = [], [], 1.0, 0
 
     def update(self, s: np.ndarray, y: np.ndarray) -> bool:
+        """Adds the pair unless it is too small or not curved enough; after max_skipping skips in a row
+        the memory starts again (Ipopt's rule)."""
+        eps = np.finfo(float).eps
         sy = float(s @ y)
-        if not sy > math.sqrt(np.finfo(float).eps) * np.linalg.norm(s) * np.linalg.norm(y):
+        if float(np.abs(s).max()) < 100 * eps or not sy > math.sqrt(eps) * np.linalg.norm(s) * np.linalg.norm(y):
+            self.skipped += 1
+            if self.skipped >= self.max_skipping:
+                self.reset()
             return False
+        self.skipped = 0
         self.S.append(s)
         self.Y.append(y)
         if len(self.S) > self.history:
@@ -73,61 +90,74 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
           intermediate: Optional[Callable[[int, float, float, float, np.ndarray], bool]] = None,
           threads: int = 1) -> tuple[int, np.ndarray, float, str]:
     """Same contract as :func:`umdms._ipopt.solve` (evaluate, intermediate, the returned (status, x, f,
-    message) with Ipopt's status codes); ``options`` are keys of :data:`DEFAULTS`; ``threads`` for the
-    KKT factorization. Raises ValueError for an unknown option."""
+    message) with Ipopt's status codes; −3 when the KKT solve fails); ``options`` are keys of
+    :data:`DEFAULTS`; ``threads`` for the KKT factorization. Raises ValueError for an unknown option."""
     opts = dict(DEFAULTS)
     for key, value in (options or {}).items():
         if key not in DEFAULTS:
             raise ValueError(f"sqp option {key!r} is unknown; known: {sorted(DEFAULTS)}")
         opts[key] = value
     rows32, cols32 = np.ascontiguousarray(rows, dtype=np.int32), np.ascontiguousarray(cols, dtype=np.int32)
-    kkt = _core.EqualityKKT(m, n, rows32, cols32, threads)
-    memory = _Memory(n, int(opts["limited_memory_max_history"]))
+    try:
+        kkt = _core.EqualityKKT(m, n, rows32, cols32, threads)
+    except ValueError as exc:  # e.g. a constraint without Jacobian entries
+        return -3, np.array(x0, dtype=float, copy=True), math.nan, f"{_MESSAGES[-3]} {exc}"
+    memory = _Memory(n, int(opts["limited_memory_max_history"]), int(opts["limited_memory_max_skipping"]))
     x, lam = np.array(x0, dtype=float, copy=True), np.zeros(m)
     out = evaluate(x)
     if not out["ok"]:
         return -13, x, math.nan, "the NLP evaluation failed at the initial point"
     # Ipopt's gradient-based scaling, fixed at x0: f̃ = df·f, c̃ = dc∘c (λ below belongs to c̃).
-    max_grad = float(opts["nlp_scaling_max_gradient"])
+    max_grad, min_scale = float(opts["nlp_scaling_max_gradient"]), float(opts["nlp_scaling_min_value"])
     g0 = float(np.abs(out["grad"]).max())
-    df = min(1.0, max_grad / g0) if g0 > 0 else 1.0
+    df = max(min(1.0, max_grad / g0), min_scale) if g0 > 0 else 1.0
     row_max = np.zeros(m)
     np.maximum.at(row_max, rows32, np.abs(np.asarray(out["jac"])))
-    dc = np.minimum(1.0, max_grad / np.maximum(row_max, 1e-300))
+    dc = np.clip(max_grad / np.maximum(row_max, 1e-300), min_scale, 1.0)
     dc_rows = dc[rows32]
 
     def scaled(o: Mapping[str, Any]) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         return df * float(o["f"]), df * np.asarray(o["grad"]), dc * np.asarray(o["c"]), np.asarray(o["jac"]) * dc_rows
 
-    grad_l_old: Optional[np.ndarray] = None  # ∇ₓL̃(x_prev, λ⁺) for the next pair
-    step: Optional[np.ndarray] = None
-    previous_inf_pr = math.inf
+    def jt(jac_values: np.ndarray, y: np.ndarray) -> np.ndarray:  # Jᵀy for any J values of the pattern
+        return _core.EqualityKKT.transpose_times(rows32, cols32, jac_values, y, n)
+
+    previous: Optional[tuple[np.ndarray, np.ndarray, np.ndarray]] = None  # (step, g, J values) before it
+    acceptable = 0
     f, g, c, jac = scaled(out)
     for it in range(int(opts["max_iter"]) + 1):
         if not (np.isfinite(f) and np.all(np.isfinite(g)) and np.all(np.isfinite(c)) and np.all(np.isfinite(jac))):
             return -13, x, f / df, _MESSAGES[-13]
         if not kkt.factorize(jac, rows32.size):
             return -3, x, f / df, _MESSAGES[-3] + " The constraint Jacobian is rank-deficient."
-        if step is not None and grad_l_old is not None:
-            memory.update(step, g + kkt.multiply_transpose(lam) - grad_l_old)
-        inf_pr = float(np.abs(c).max())
-        if previous_inf_pr <= opts["recalc_y_feas_tol"]:
+        # Ipopt's order at a new iterate: least-squares multipliers once feasible (recalc_y, scaled
+        # 1-norm), then the quasi-Newton pair with those multipliers, then the convergence test.
+        if previous is not None and float(np.abs(c).sum()) < opts["recalc_y_feas_tol"]:
             lam = kkt.least_squares_multipliers(g, int(opts["refine"]))
-        previous_inf_pr = inf_pr
+        if previous is not None:
+            step, g_old, jac_old = previous
+            memory.update(step, g - g_old + jt(jac - jac_old, lam))
+        inf_pr = float(np.abs(c).max())
         inf_du = float(np.abs(g + kkt.multiply_transpose(lam)).max())
         s_d = max(100.0, float(np.abs(lam).sum()) / m) / 100.0
         if intermediate is not None and not intermediate(it, f / df, inf_pr, inf_du, x):
             return 5, x, f / df, _MESSAGES[5]
-        if (max(inf_pr, inf_du / s_d) <= opts["tol"] and float(np.abs(c / dc).max()) <= opts["constr_viol_tol"]
-                and inf_du / df <= opts["dual_inf_tol"]):
+        viol, dual = float(np.abs(c / dc).max()), inf_du / df  # unscaled
+        error = max(inf_pr, inf_du / s_d)
+        if error <= opts["tol"] and viol <= opts["constr_viol_tol"] and dual <= opts["dual_inf_tol"]:
             return 0, x, f / df, _MESSAGES[0]
-        if it == opts["max_iter"]:
-            return -1, x, f / df, _MESSAGES[-1]
+        ok = (error <= opts["acceptable_tol"] and viol <= opts["acceptable_constr_viol_tol"]
+              and dual <= opts["acceptable_dual_inf_tol"])
+        acceptable = acceptable + 1 if ok else 0
+        if opts["acceptable_iter"] > 0 and acceptable >= opts["acceptable_iter"]:
+            return 1, x, f / df, _MESSAGES[1]
         if float(np.abs(x).max()) > opts["diverging_iterates_tol"]:
             return 4, x, f / df, _MESSAGES[4]
+        if it == opts["max_iter"]:
+            return -1, x, f / df, _MESSAGES[-1]
         sigma, W, C_inv = memory.compact()
         if not kkt.set_hessian(sigma, W, C_inv):
-            memory = _Memory(n, memory.history)  # a degenerate memory: start it again
+            memory.reset()  # a degenerate memory: start it again
             kkt.set_hessian(1.0, np.zeros((n, 0)), np.zeros((0, 0)))
         dx, lam_new, residual = kkt.solve(-g[:, None], -c[:, None], int(opts["refine"]))
         if not residual < 1e-10:
@@ -140,7 +170,7 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
             dx, lam_new = 0.5 * dx, 0.5 * (lam + lam_new)
         else:
             return -3, x, f / df, _MESSAGES[-3] + " The NLP evaluation failed along the step."
-        grad_l_old = g + kkt.multiply_transpose(lam_new)
-        x, lam, step = x + dx, lam_new, dx
+        previous = (dx, g, jac)
+        x, lam = x + dx, lam_new
         f, g, c, jac = scaled(out_new)
     return -1, x, f / df, _MESSAGES[-1]  # pragma: no cover - the loop returns at it == max_iter

@@ -44,7 +44,8 @@ def _solve(args: argparse.Namespace) -> int:
 
     problem = examples.cart_three_arms_problem()
     sol = solve_dms(problem, N=args.N, M=args.M, rho_inf=args.rho_inf, threads=args.threads, tol=args.tol,
-                    max_iter=args.max_iter, progress=not args.quiet, line_search=args.line_search)
+                    max_iter=args.max_iter, progress=not args.quiet, line_search=args.line_search,
+                    nlp_solver=args.nlp_solver)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     sol.save(out / "solution.npz")
@@ -53,7 +54,8 @@ def _solve(args: argparse.Namespace) -> int:
     pngs = save_plots(sol, out)
     t = sol.timings
     err = sol.output_error()
-    print(f"status: {'success' if sol.success else 'FAILED'} (Ipopt {sol.status}: {sol.message})")
+    solver = "SQP" if sol.settings["nlp_solver"] == "sqp" else "Ipopt"
+    print(f"status: {'success' if sol.success else 'FAILED'} ({solver} {sol.status}: {sol.message})")
     print(f"iterations: {sol.iterations}, objective J = {sol.objective:.6e}")
     print(f"time: total {t['total']:.3f} s = evaluation {t['evaluation']:.3f} s + solver {t['solver']:.3f} s "
           f"+ initial guess {t['initial_guess']:.3f} s + dense replay {t['dense']:.3f} s")
@@ -88,10 +90,13 @@ def main(argv: list[str] | None = None) -> int:
     solve.add_argument("--M", type=int, default=5, help="generalized-alpha steps per interval (default 5)")
     solve.add_argument("--rho-inf", type=float, default=0.8, help="spectral radius at infinity (default 0.8)")
     solve.add_argument("--threads", type=int, default=None, help="threads for the intervals (default: all cores)")
-    solve.add_argument("--tol", type=float, default=1e-6, help="Ipopt tolerance (default 1e-6)")
-    solve.add_argument("--max-iter", type=int, default=100, help="Ipopt iterations at most (default 100)")
+    solve.add_argument("--tol", type=float, default=1e-6, help="NLP tolerance (default 1e-6)")
+    solve.add_argument("--max-iter", type=int, default=100, help="NLP iterations at most (default 100)")
     solve.add_argument("--line-search", choices=("auto", "filter", "none"), default="auto",
                        help="auto: full steps, Ipopt's filter if they fail (default); filter; none")
+    solve.add_argument("--nlp-solver", choices=("auto", "ipopt", "sqp"), default="auto",
+                       help="sqp: Ipopt's full-step iteration on umdms's O(N) KKT solve, Ipopt where it fails; "
+                            "ipopt; auto: sqp unless --line-search filter (default)")
     solve.add_argument("--out", default="umdms-out", help="output folder (default umdms-out)")
     solve.add_argument("--quiet", action="store_true", help="no per-iteration progress")
     args = parser.parse_args(argv)

@@ -37,7 +37,7 @@ LINE_SEARCH = {"auto": ({"accept_every_trial_step": "yes"}, {}), "none": ({"acce
 # itself (line_search="filter", or an ipopt_options key the SQP does not share).
 NLP_SOLVERS = ("auto", "ipopt", "sqp")
 # The Ipopt options the SQP understands too (as in ipopt_options); the others only reach Ipopt.
-_SQP_SHARED = ("tol", "constr_viol_tol", "max_iter", "limited_memory_max_history")
+_SQP_SHARED = _sqp.IPOPT_NAMES
 
 
 def default_threads() -> int:

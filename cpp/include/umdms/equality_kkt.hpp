@@ -55,12 +55,12 @@ class EqualityKKT {
   bool set_hessian(double sigma, const Mat& W, const Mat& C_inv);
 
   // Solves the KKT system for the columns of R1 (n × p), R2 (m × p) into A (n × p), Bm (m × p) with up
-  // to `refine` refinement steps (fewer once they stop gaining); returns the backward error
+  // to `refine` refinement steps (fewer once they stop gaining or reach 1e-12); returns the backward error
   // ‖r − K x‖∞ / ‖|K||x| + |r|‖∞ of the result per block row, the constraint rows scaled to unit
   // norm: ~1e-16 for a backward-stable solve.
   double solve(const Mat& R1, const Mat& R2, Mat& A, Mat& Bm, int refine) const;
 
-  // λ minimizing ‖g + Jᵀλ‖₂ (the least-squares multiplier estimate), refined `refine` times.
+  // λ minimizing ‖g + Jᵀλ‖₂ (the least-squares multiplier estimate), refined up to `refine` times.
   Vec least_squares_multipliers(const Vec& g, int refine) const;
 
   // J x (m) and Jᵀ y (n) with the current values.
