@@ -1,17 +1,18 @@
 """A full-step SQP for min f(x) s.t. c(x) = 0 (no bounds) with a limited-memory BFGS Hessian: what Ipopt
 does on these NLPs with ``accept_every_trial_step`` (same update, same multiplier re-estimate, the same
-iterates to ~1e-10), on a KKT solve that knows the problem has no inequalities.
+iterates to rounding), on a KKT solve that knows the problem has no inequalities.
 
 Why: on the DMS NLP Ipopt's own work (MUMPS on the (n + m)² augmented system, once per iteration, and
-up to 2·history back-solves) took 0.14 s of a 0.22 s solve at N = 80. Here each iteration costs one
-sparse Cholesky of the row-scaled J Jᵀ (:class:`umdms._core.EqualityKKT`), a few milliseconds.
+up to 2·history back-solves) took 0.14 s of a 0.21 s solve at N = 80. Here each iteration costs one
+block-tridiagonal Cholesky of the row-scaled J Jᵀ and a few refined solves
+(:class:`umdms._core.EqualityKKT`): ~5 ms at N = 80, against ~25 ms in Ipopt.
 
 The L-BFGS matrix is Ipopt's: B₀ = σ I with σ = sᵀy/sᵀs of the newest pair (1 before the first),
 y = ∇ₓL(x⁺, λ⁺) − ∇ₓL(x, λ⁺), pairs with sᵀy ≤ √ε ‖s‖‖y‖ skipped. As Ipopt's ``recalc_y`` does for
 limited-memory runs, the multipliers of a new iterate are re-estimated by least squares once its scaled
-‖c‖₁ < 1e-6, before the pair is formed. The NLP is
-scaled as Ipopt's default gradient-based scaling does (objective and each constraint by
-min(1, 100/‖gradient‖∞) at x0); the scaled problem is what the iteration sees, and the convergence
+‖c‖₁ < 1e-6, before the pair is formed. The NLP is scaled as Ipopt's default gradient-based scaling
+does (objective and each constraint by min(1, 100/‖gradient‖∞) at x0); the scaled problem is what the
+iteration sees, and the convergence
 test is Ipopt's: scaled ‖c‖∞ ≤ tol and scaled ‖∇ₓL‖∞ / s_d ≤ tol (s_d = max(100, ‖λ‖₁/m)/100), the
 unscaled ‖c‖∞ ≤ constr_viol_tol and ‖∇ₓL‖∞ ≤ dual_inf_tol. The progress callback gets the scaled
 violation and dual infeasibility, as from Ipopt. Ipopt's acceptable stop (status 1: 15 iterates in a
