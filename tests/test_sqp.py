@@ -93,6 +93,26 @@ def test_a_rank_deficient_jacobian_is_reported():
         _core.EqualityKKT(m, n, np.array([m], np.int32), np.array([0], np.int32))
 
 
+@pytest.mark.skipif(np.finfo(np.longdouble).nmant != 63, reason="no 80-bit long double on this platform")
+def test_an_ill_conditioned_jacobian_is_factored_in_extended_precision():
+    """Two rows 1e-8 apart: cond(J Jᵀ) ~ 1e16 is beyond double (the factor reports rank deficiency
+    there) but not beyond the extended factor, whose refined solve matches a dense solve."""
+    m, n = 24, 40
+    rows, cols, vals = banded_jacobian(m, n, RNG)
+    J = dense(m, n, rows, cols, vals)
+    J[5] = J[4] + 1e-8 * np.where(J[4] != 0, RNG.normal(size=n), 0.0)
+    r, c = np.nonzero(J)
+    kkt = _core.EqualityKKT(m, n, r.astype(np.int32), c.astype(np.int32))
+    assert kkt.factorize(J[r, c], r.size) and kkt.extended
+    assert kkt.set_hessian(1.5, np.zeros((n, 0)), np.zeros((0, 0)))
+    r1, r2 = RNG.normal(size=(n, 1)), RNG.normal(size=(m, 1))
+    a, b, error = kkt.solve(r1, r2, 10)
+    K = np.block([[1.5 * np.eye(n), J.T], [J, np.zeros((m, m))]])
+    ref = np.linalg.solve(K, np.vstack([r1, r2]))
+    assert error < 1e-12
+    assert np.max(np.abs(np.vstack([a, b]) - ref)) < 1e-6 * np.max(np.abs(ref))
+
+
 def test_the_benchmark_kkt_groups_are_the_shooting_nodes():
     """Row groups = c_kin with node 0, then one node's c_tr and c_cont each: O(N) blocks of 35 rows."""
     N = 20

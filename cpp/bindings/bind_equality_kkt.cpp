@@ -29,6 +29,8 @@ void bind_equality_kkt(py::module_& m) {
       .def_property_readonly("n_variables", &EqualityKKT::n_variables)
       .def_property_readonly("n_constraints", &EqualityKKT::n_constraints)
       .def_property_readonly("group_sizes", &EqualityKKT::group_sizes, "Rows per block of the block-tridiagonal J J^T.")
+      .def_property_readonly("extended", &EqualityKKT::extended,
+                             "Whether the last factorization needed extended precision.")
       .def_property_readonly("min_pivot", &EqualityKKT::min_pivot,
                              "Smallest Cholesky pivot of the last factorization (S has a unit diagonal).")
       .def_property_readonly("max_dense_columns", &EqualityKKT::max_dense_columns, "Most dense columns of a row group.")

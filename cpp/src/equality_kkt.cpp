@@ -109,8 +109,7 @@ EqualityKKT::Index EqualityKKT::max_dense_columns() const {
   return w;
 }
 
-// Per group, independent of the others (parallel): D, then S's diagonal block and the block that
-// couples it with the next group over their shared columns.
+// Per group, independent of the others (parallel): D (J's rows scaled to unit norm) and d.
 bool EqualityKKT::assemble(const double* values) {
   const Index n_groups = static_cast<Index>(groups_.size());
   bool ok = true;
@@ -135,22 +134,60 @@ bool EqualityKKT::assemble(const double* values) {
     g.D = scale.asDiagonal() * g.D;
     for (Single& s : g.singles) s.value *= scale[s.row];
   }
-  if (!ok) return false;
+  return ok;
+}
+
+template <class T>
+std::vector<EqualityKKT::BlockFactor<T>>& EqualityKKT::factors() {
+  if constexpr (std::is_same_v<T, double>) return factor_d_;
+  else return factor_x_;
+}
+
+template <class T>
+const std::vector<EqualityKKT::BlockFactor<T>>& EqualityKKT::factors() const {
+  if constexpr (std::is_same_v<T, double>) return factor_d_;
+  else return factor_x_;
+}
+
+template <class T>
+bool EqualityKKT::factor(double min_allowed) {
+  using M = typename BlockFactor<T>::M;
+  auto& F = factors<T>();
+  F.resize(groups_.size());
+  const Index n_groups = static_cast<Index>(groups_.size());
+  // S's blocks, per group independent of the others (parallel), in T: the products are exact there.
 #if defined(UMDMS_HAVE_OPENMP)
 #pragma omp parallel for num_threads(threads_) schedule(static)
 #endif
   for (Index j = 0; j < n_groups; ++j) {
-    Group& g = groups_[j];
-    g.A.setZero(g.rows, g.rows);
-    g.A.selfadjointView<Eigen::Lower>().rankUpdate(g.D);
-    for (const Single& s : g.singles) g.A(s.row, s.row) += s.value * s.value;
+    const Group& g = groups_[j];
+    BlockFactor<T>& f = F[j];
+    const M D = g.D.template cast<T>();
+    f.A.setZero(g.rows, g.rows);
+    f.A.template selfadjointView<Eigen::Lower>().rankUpdate(D);
+    for (const Single& s : g.singles) f.A(s.row, s.row) += T(s.value) * T(s.value);
     if (j + 1 == n_groups) continue;
     const Group& h = groups_[j + 1];
-    g.off.setZero(h.rows, g.rows);
-    if (!g.dd_g.empty()) g.off.noalias() += h.D(Eigen::all, g.dd_h) * g.D(Eigen::all, g.dd_g).transpose();
-    for (const auto& [p, q] : g.sd) g.off.col(g.singles[p].row) += g.singles[p].value * h.D.col(q);
-    for (const auto& [p, q] : g.ds) g.off.row(h.singles[q].row) += h.singles[q].value * g.D.col(p).transpose();
-    for (const auto& [p, q] : g.ss) g.off(h.singles[q].row, g.singles[p].row) += h.singles[q].value * g.singles[p].value;
+    const M Dh = h.D.template cast<T>();
+    f.off.setZero(h.rows, g.rows);
+    if (!g.dd_g.empty()) f.off.noalias() += Dh(Eigen::all, g.dd_h) * D(Eigen::all, g.dd_g).transpose();
+    for (const auto& [p, q] : g.sd) f.off.col(g.singles[p].row) += T(g.singles[p].value) * Dh.col(q);
+    for (const auto& [p, q] : g.ds) f.off.row(h.singles[q].row) += T(h.singles[q].value) * D.col(p).transpose();
+    for (const auto& [p, q] : g.ss)
+      f.off(h.singles[q].row, g.singles[p].row) += T(h.singles[q].value) * T(g.singles[p].value);
+  }
+  min_pivot_ = 1.0;
+  for (std::size_t j = 0; j < F.size(); ++j) {  // block Cholesky, one group after the other
+    BlockFactor<T>& f = F[j];
+    if (j > 0) f.A.template selfadjointView<Eigen::Lower>().rankUpdate(F[j - 1].below, T(-1));
+    f.L.compute(f.A);
+    if (f.L.info() != Eigen::Success) return false;
+    min_pivot_ = std::min(min_pivot_, static_cast<double>(f.L.matrixLLT().diagonal().minCoeff()));
+    if (!(min_pivot_ > min_allowed)) return false;
+    if (j + 1 < F.size()) {  // below = off L⁻ᵀ, in place
+      f.below = f.off;
+      f.L.matrixU().template solveInPlace<Eigen::OnTheRight>(f.below);
+    }
   }
   return true;
 }
@@ -159,16 +196,18 @@ bool EqualityKKT::factorize(const double* values) {
   factored_ = false;
   min_pivot_ = 0.0;
   if (!assemble(values)) return false;
-  min_pivot_ = 1.0;
-  for (std::size_t j = 0; j < groups_.size(); ++j) {  // block Cholesky, one group after the other
-    Group& g = groups_[j];
-    if (j > 0) g.A.selfadjointView<Eigen::Lower>().rankUpdate(groups_[j - 1].below, -1.0);
-    g.L.compute(g.A);
-    if (g.L.info() == Eigen::Success) min_pivot_ = std::min(min_pivot_, g.L.matrixLLT().diagonal().minCoeff());
-    // S has a unit diagonal: a pivot below 1e-7 means cond(S) beyond ~1e14, where an exactly singular S
-    // (pivots ~√ε = 1e-8) cannot be told apart and refinement would not converge: rank-deficient.
-    if (g.L.info() != Eigen::Success || !(min_pivot_ > 1e-7)) return false;
-    if (j + 1 < groups_.size()) g.below = g.L.matrixL().solve(g.off.transpose()).transpose();
+  // S has a unit diagonal, so a pivot p means cond(S) ≳ 1/p². Double stops at p = 1e-7 (cond 1e14, where
+  // refinement gains little per step); extended at 10 √ε (cond 1e-2/ε), a decade above the pivots of
+  // an exactly singular S (~√ε).
+  // Once a factorization needed extended precision, the next ones (J changes little between SQP
+  // iterations) go there directly instead of failing in double first.
+  const bool try_double = !extended_ || std::is_same_v<Extended, double>;
+  extended_ = false;
+  if (!try_double || !factor<double>(1e-7)) {
+    if constexpr (std::is_same_v<Extended, double>) return false;
+    const double eps = static_cast<double>(std::numeric_limits<Extended>::epsilon());
+    extended_ = true;
+    if (!factor<Extended>(10.0 * std::sqrt(eps))) return false;
   }
   factored_ = true;
   W_.resize(n_, 0);
@@ -197,23 +236,32 @@ EqualityKKT::Mat EqualityKKT::scaled_transpose_times(const Mat& Y) const {
   return out;
 }
 
-void EqualityKKT::solve_normal(Mat& X) const {
+template <class T>
+void EqualityKKT::solve_normal(Mat& X_out) const {
+  const auto& F = factors<T>();
+  typename BlockFactor<T>::M X = X_out.template cast<T>();
   for (std::size_t j = 0; j < groups_.size(); ++j) {
     const Group& g = groups_[j];
     if (j > 0) {
       const Group& p = groups_[j - 1];
-      X.middleRows(g.row0, g.rows).noalias() -= p.below * X.middleRows(p.row0, p.rows);
+      X.middleRows(g.row0, g.rows).noalias() -= F[j - 1].below * X.middleRows(p.row0, p.rows);
     }
-    g.L.matrixL().solveInPlace(X.middleRows(g.row0, g.rows));
+    F[j].L.matrixL().solveInPlace(X.middleRows(g.row0, g.rows));
   }
   for (std::size_t j = groups_.size(); j-- > 0;) {
     const Group& g = groups_[j];
     if (j + 1 < groups_.size()) {
       const Group& h = groups_[j + 1];
-      X.middleRows(g.row0, g.rows).noalias() -= g.below.transpose() * X.middleRows(h.row0, h.rows);
+      X.middleRows(g.row0, g.rows).noalias() -= F[j].below.transpose() * X.middleRows(h.row0, h.rows);
     }
-    g.L.matrixU().solveInPlace(X.middleRows(g.row0, g.rows));
+    F[j].L.matrixU().solveInPlace(X.middleRows(g.row0, g.rows));
   }
+  X_out = X.template cast<double>();
+}
+
+void EqualityKKT::solve_normal(Mat& X) const {
+  if (extended_) solve_normal<Extended>(X);
+  else solve_normal<double>(X);
 }
 
 // [σI Jᵀ; J 0][a; b] = [r1; r2]: with b = D b̃, S b̃ = D J r1 − σ D r2 and a = (r1 − Jᵀ b)/σ.

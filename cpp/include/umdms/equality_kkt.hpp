@@ -17,12 +17,22 @@
 // and the whole factorization runs in dense kernels: O(m) time and memory. A column with a single
 // entry in a group (the −I of a continuity condition) is kept apart: it only adds to S's diagonal.
 // Any J works; a J that couples everything gives one dense block.
+//
+// S is formed and factored in double, and again in extended precision (x86's 80-bit long double,
+// ε = 1.1e-19; where there is none, double only) when the double factor has a pivot below 1e-7, i.e.
+// cond(S) beyond ~1e14 (and directly in extended precision after a factorization that needed it). On
+// shooting NLPs cond(S) grows like N⁴ (1e11 at N = 80, 1e15 at 640: the output
+// constraints of consecutive nodes nearly repeat each other); in double, refinement then gains little
+// per step and stops converging near N = 1000. The extended factor costs ~8× the double one (Eigen has
+// no vectorized long double kernels), hence only where it is needed. Right sides and residuals stay in
+// double, whose rounding costs only ε·cond(J) per refinement step.
 #pragma once
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <Eigen/LU>
-#include <Eigen/SparseCore>
+#include <limits>
+#include <type_traits>
 #include <vector>
 
 namespace umdms {
@@ -32,6 +42,8 @@ class EqualityKKT {
   using Index = Eigen::Index;
   using Mat = Eigen::MatrixXd;
   using Vec = Eigen::VectorXd;
+  // The extended scalar: an 80-bit long double where there is one (not IEEE quad in software).
+  using Extended = std::conditional_t<std::numeric_limits<long double>::digits == 64, long double, double>;
 
   // rows, cols: the nnz triplet positions of J (duplicates are summed). threads: for the block
   // products of factorize (the results do not depend on it). Throws std::invalid_argument for
@@ -43,11 +55,14 @@ class EqualityKKT {
   // Row group sizes of the block-tridiagonal S, and the most dense columns of a group.
   std::vector<Index> group_sizes() const;
   Index max_dense_columns() const;
-  // The smallest pivot of the last factorization (1/pivot² bounds cond(S) from below).
+  // The smallest pivot of the last factorization (1/pivot² bounds cond(S) from below), and whether
+  // it is the extended-precision one.
   double min_pivot() const { return min_pivot_; }
+  bool extended() const { return extended_; }
 
   // J's values in triplet order (nnz). Returns false, and keeps no factor, when J has a zero row or
-  // S is not numerically positive definite (a pivot below 1e-7: cond(S) beyond ~1e14).
+  // S is not numerically positive definite: a pivot below 1e-7 in double and below 10 √ε in
+  // extended precision (cond(S) beyond ~1e-2/ε, where refinement would stop converging).
   bool factorize(const double* values);
 
   // Sets B = σ I − W C Wᵀ for the solves that follow (W may have 0 columns). Requires a factor.
@@ -81,14 +96,18 @@ class EqualityKKT {
     // columns shared with the next group h, by kind (positions in dense_cols, indices in singles)
     std::vector<Index> dd_g, dd_h;
     std::vector<std::pair<Index, Index>> sd, ds, ss;  // (this, next): single-dense, dense-single, single-single
-    Mat A, off;         // S's diagonal block, and S(next, this)
-    Eigen::LLT<Mat> L;  // Cholesky of the Schur complement of S's diagonal block
-    Mat below;          // L's block under the diagonal: S(next, this) L⁻ᵀ
+  };
+  template <class T>
+  struct BlockFactor {   // one group's share of the block Cholesky of S, in scalar T
+    using M = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
+    M A, off;            // S's diagonal block, and S(next, this)
+    Eigen::LLT<M> L;     // Cholesky of the Schur complement of S's diagonal block
+    M below;             // L's block under the diagonal: S(next, this) L⁻ᵀ
   };
 
   Mat scaled_times(const Mat& X) const;             // D J X   (m × p)
   Mat scaled_transpose_times(const Mat& Y) const;   // (D J)ᵀ Y (n × p)
-  void solve_normal(Mat& X) const;                  // S⁻¹ X in place
+  void solve_normal(Mat& X) const;                  // S⁻¹ X in place, with the current factor
   void solve_sigma(double sigma, const Mat& R1, const Mat& R2, Mat& A, Mat& Bm) const;
   void solve_low_rank(const Mat& R1, const Mat& R2, Mat& A, Mat& Bm) const;
   void apply(double sigma, bool low_rank, const Mat& A, const Mat& Bm, Mat& Y1, Mat& Y2) const;
@@ -96,11 +115,22 @@ class EqualityKKT {
   double backward_error(const Mat& R1, const Mat& R2, const Mat& A, const Mat& Bm, const Mat& E1,
                         const Mat& E2) const;
 
-  bool assemble(const double* values);  // D, A, off of every group; false for a zero row
+  bool assemble(const double* values);  // D and d of every group; false for a zero row
+  template <class T>
+  std::vector<BlockFactor<T>>& factors();
+  template <class T>
+  const std::vector<BlockFactor<T>>& factors() const;
+  template <class T>
+  bool factor(double min_allowed);      // S's blocks and their Cholesky in T; false below min_allowed
+  template <class T>
+  void solve_normal(Mat& X) const;      // S⁻¹ X in place with the factor in T
 
   Index m_, n_;
   int threads_;
   std::vector<Group> groups_;
+  std::vector<BlockFactor<double>> factor_d_;
+  std::vector<BlockFactor<Extended>> factor_x_;
+  bool extended_ = false;
   Vec d_;  // row scaling D
   bool factored_ = false;
   double min_pivot_ = 0.0;
