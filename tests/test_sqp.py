@@ -94,23 +94,26 @@ def test_a_rank_deficient_jacobian_is_reported():
 
 
 @pytest.mark.skipif(np.finfo(np.longdouble).nmant != 63, reason="no 80-bit long double on this platform")
-def test_an_ill_conditioned_jacobian_is_factored_in_extended_precision():
-    """Two rows 1e-8 apart: cond(J Jᵀ) ~ 1e16 is beyond double (the factor reports rank deficiency
-    there) but not beyond the extended factor, whose refined solve matches a dense solve."""
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_an_ill_conditioned_jacobian_is_factored_in_extended_precision(seed):
+    """Two rows 3e-8 apart: cond(J Jᵀ) ~ 1e15 is beyond the double factor (a pivot below 1e-7) but not
+    beyond the extended one, whose refined solve is backward stable: ‖r − Kx‖ / (‖K‖‖x‖ + ‖r‖) at
+    rounding level, checked here with numpy. (Forward errors mean little at cond(K) ~ 1e15.)"""
     m, n = 24, 40
-    rows, cols, vals = banded_jacobian(m, n, RNG)
+    rng = np.random.default_rng(seed)
+    rows, cols, vals = banded_jacobian(m, n, rng)
     J = dense(m, n, rows, cols, vals)
-    J[5] = J[4] + 1e-8 * np.where(J[4] != 0, RNG.normal(size=n), 0.0)
+    J[5] = J[4] + 3e-8 * np.where(J[4] != 0, rng.normal(size=n), 0.0)
     r, c = np.nonzero(J)
     kkt = _core.EqualityKKT(m, n, r.astype(np.int32), c.astype(np.int32))
-    assert kkt.factorize(J[r, c], r.size) and kkt.extended
+    assert kkt.factorize(J[r, c], r.size) and kkt.extended and kkt.min_pivot < 1e-7
     assert kkt.set_hessian(1.5, np.zeros((n, 0)), np.zeros((0, 0)))
-    r1, r2 = RNG.normal(size=(n, 1)), RNG.normal(size=(m, 1))
-    a, b, error = kkt.solve(r1, r2, 10)
+    rhs = rng.normal(size=(n + m, 1))
+    a, b, error = kkt.solve(rhs[:n], rhs[n:], 10)
     K = np.block([[1.5 * np.eye(n), J.T], [J, np.zeros((m, m))]])
-    ref = np.linalg.solve(K, np.vstack([r1, r2]))
-    assert error < 1e-12
-    assert np.max(np.abs(np.vstack([a, b]) - ref)) < 1e-6 * np.max(np.abs(ref))
+    x = np.vstack([a, b])
+    backward = np.max(np.abs(rhs - K @ x)) / (np.linalg.norm(K, np.inf) * np.max(np.abs(x)) + np.max(np.abs(rhs)))
+    assert error < 1e-12 and backward < 1e-15
 
 
 def test_the_benchmark_kkt_groups_are_the_shooting_nodes():
