@@ -54,6 +54,21 @@ def test_dt_agrees_with_dms_on_the_same_time_grid():
     assert dt.output_error()["dense_max"] < 1e-8  # DT enforces the outputs at every step
 
 
+def test_dt_360_steps_agrees_with_dms_120_intervals_at_rho_inf_0():
+    """Issue #5's bound, DT with 360 steps against DMS with N = 120, M = 3 (same h), at ρ∞ = 0: β and
+    T1 within 5 % of their peaks (measured: 1.3 % and 0.6 %). At ρ∞ = 0.8 DT's inputs zig-zag from
+    step to step as it iterates (README, direct transcription), so the bound is tested where DT converges."""
+    dt = umdms.solve_dt(PROBLEM, N=360, rho_inf=0.0, progress=False)
+    dms = umdms.solve_dms(PROBLEM, N=120, M=3, rho_inf=0.0, threads=2, progress=False,
+                          ipopt_options={"tol": 1e-9, "constr_viol_tol": 1e-6})
+    assert dt.success and dt.status == 0, dt.message
+    assert dms.success, dms.message
+    assert np.allclose(dt.t, dms.t)
+    assert np.max(np.abs(dt.internal - dms.internal)) <= 0.05 * np.max(np.abs(dms.internal))
+    T1 = 1
+    assert np.max(np.abs(dt.u[:, T1] - dms.u[:, T1])) <= 0.05 * np.max(np.abs(dms.u[:, T1]))
+
+
 @pytest.mark.parametrize("kwargs, match", [({"N": 0}, "N must be >= 1"), ({"rho_inf": 2.0}, "rho_inf"),
                                            ({"tol": 0.0}, "tol must be > 0")])
 def test_dt_bad_arguments(kwargs, match):
