@@ -121,7 +121,7 @@ def fig11(out: Path, args) -> None:
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from bench_dt_dms import measure, plot  # the same measurement as bench/bench_dt_dms.py
 
-    rows = measure(PROBLEM, args.dt_N, 3, args.threads, args.repeats, out / "fig11_dt_dms.csv")
+    rows = measure(PROBLEM, args.dt_N, 3, args.threads, args.repeats, out / "fig11_dt_dms.csv", args.dt_rho_inf)
     plot(rows, args.threads, out / "fig11_dt_dms.png")
 
 
@@ -166,6 +166,7 @@ def main() -> None:
                     choices=["fig7", "fig8", "fig9", "fig10", "fig11", "claims"])
     ap.add_argument("--N", type=int, nargs="+", default=[30, 40, 60, 80, 120, 160, 240, 320])
     ap.add_argument("--dt-N", type=int, nargs="+", default=[30, 60, 120, 180, 240])
+    ap.add_argument("--dt-rho-inf", type=float, default=0.8, help="rho_inf of Fig. 11 (DT and DMS)")
     ap.add_argument("--threads", type=int, default=default_threads())
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="N = 30, 80, 160; DT N = 30; one repeat")
