@@ -21,9 +21,9 @@
 // S is formed and factored in double, and again in extended precision (x86's 80-bit long double,
 // ε = 1.1e-19; where there is none, double only) when the double factor has a pivot below 1e-7, i.e.
 // cond(S) beyond ~1e14 (and directly in extended precision after a factorization that needed it). On
-// shooting NLPs cond(S) grows like N⁴ (1e11 at N = 80, 1e15 at 640: the output
-// constraints of consecutive nodes nearly repeat each other); in double, refinement then gains little
-// per step and stops converging near N = 1000. The extended factor costs ~8× the double one (Eigen has
+// shooting NLPs cond(S) grows like N⁴ (1e11 at N = 80, 1e15 at 640: the output constraints of
+// consecutive nodes nearly repeat each other); in double, refinement then gains little per step and
+// stops converging near N = 1000. The extended factor costs ~8× the double one (Eigen has
 // no vectorized long double kernels), hence only where it is needed. Right sides and residuals stay in
 // double, whose rounding costs only ε·cond(J) per refinement step.
 #pragma once
