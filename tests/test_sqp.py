@@ -56,7 +56,7 @@ def test_kkt_solve_matches_a_dense_solve(k, dense_row):
     rows, cols, vals = banded_jacobian(m, n, RNG, dense_row)
     kkt = _core.EqualityKKT(m, n, rows, cols, 2)
     assert sum(kkt.group_sizes) == m and (len(kkt.group_sizes) <= 2) == dense_row  # a dense row couples all
-    assert kkt.factorize(vals, vals.size)
+    assert kkt.factorize(vals)
     sigma, W, C_inv = lbfgs_pairs(n, k, RNG) if k else (2.5, np.zeros((n, 0)), np.zeros((0, 0)))
     assert kkt.set_hessian(sigma, W, C_inv)
     J = dense(m, n, rows, cols, vals)
@@ -75,7 +75,7 @@ def test_least_squares_multipliers_match_lstsq():
     m, n = 30, 45
     rows, cols, vals = banded_jacobian(m, n, RNG)
     kkt = _core.EqualityKKT(m, n, rows, cols)
-    assert kkt.factorize(vals, vals.size)
+    assert kkt.factorize(vals)
     g = RNG.normal(size=n)
     ref = np.linalg.lstsq(dense(m, n, rows, cols, vals).T, -g, rcond=None)[0]
     assert np.max(np.abs(kkt.least_squares_multipliers(g, 3) - ref)) < 1e-11 * np.max(np.abs(ref))
@@ -88,7 +88,9 @@ def test_a_rank_deficient_jacobian_is_reported():
     J[5] = J[4]  # two equal rows (same pattern: rows 4 and 5 share a block)
     r, c = np.nonzero(J)
     kkt = _core.EqualityKKT(m, n, r.astype(np.int32), c.astype(np.int32))
-    assert not kkt.factorize(J[r, c], r.size)
+    assert not kkt.factorize(J[r, c])
+    with pytest.raises(ValueError, match="values must have length"):  # not a read past the end
+        kkt.factorize(J[r, c][:-1])
     with pytest.raises(ValueError, match="outside"):
         _core.EqualityKKT(m, n, np.array([m], np.int32), np.array([0], np.int32))
 
@@ -106,7 +108,7 @@ def test_an_ill_conditioned_jacobian_is_factored_in_extended_precision(seed):
     J[5] = J[4] + 3e-8 * np.where(J[4] != 0, rng.normal(size=n), 0.0)
     r, c = np.nonzero(J)
     kkt = _core.EqualityKKT(m, n, r.astype(np.int32), c.astype(np.int32))
-    assert kkt.factorize(J[r, c], r.size) and kkt.extended and kkt.min_pivot < 1e-7
+    assert kkt.factorize(J[r, c]) and kkt.extended and kkt.min_pivot < 1e-7
     assert kkt.set_hessian(1.5, np.zeros((n, 0)), np.zeros((0, 0)))
     rhs = rng.normal(size=(n + m, 1))
     a, b, error = kkt.solve(rhs[:n], rhs[n:], 10)
@@ -194,7 +196,7 @@ def test_low_rank_updates_of_any_scale_and_non_finite_solves():
     m, n = 12, 20
     rows, cols, vals = banded_jacobian(m, n, RNG)
     kkt = _core.EqualityKKT(m, n, rows, cols)
-    assert kkt.factorize(vals, vals.size)
+    assert kkt.factorize(vals)
     sigma, W, C_inv = lbfgs_pairs(n, 2, RNG)
     for scale in (1.0, 1e-9):
         S = W[:, :2] / sigma * scale

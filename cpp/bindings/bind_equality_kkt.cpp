@@ -28,6 +28,7 @@ void bind_equality_kkt(py::module_& m) {
            "J's sparsity: m x n, triplet rows/cols (nnz); threads for the block products of factorize.")
       .def_property_readonly("n_variables", &EqualityKKT::n_variables)
       .def_property_readonly("n_constraints", &EqualityKKT::n_constraints)
+      .def_property_readonly("n_nonzeros", &EqualityKKT::n_nonzeros)
       .def_property_readonly("group_sizes", &EqualityKKT::group_sizes, "Rows per block of the block-tridiagonal J J^T.")
       .def_property_readonly("extended", &EqualityKKT::extended,
                              "Whether the last factorization needed extended precision.")
@@ -36,12 +37,11 @@ void bind_equality_kkt(py::module_& m) {
       .def_property_readonly("max_dense_columns", &EqualityKKT::max_dense_columns, "Most dense columns of a row group.")
       .def(
           "factorize",
-          [](EqualityKKT& k, const Eigen::Ref<const Vec>& values, std::size_t nnz) {
-            umdms::bind::check_vector(values, static_cast<Eigen::Index>(nnz), "values");
+          [](EqualityKKT& k, const Eigen::Ref<const Vec>& values) {
+            umdms::bind::check_vector(values, k.n_nonzeros(), "values");
             return k.factorize(values.data());  // holds the GIL: one object is not safe to share
           },
-          "values"_a, "nnz"_a,
-          "Factor for J with these values (nnz, triplet order); False when J is rank-deficient.")
+          "values"_a, "Factor for J with these values (n_nonzeros, triplet order); False when J is rank-deficient.")
       .def(
           "set_hessian",
           [](EqualityKKT& k, double sigma, const Mat& W, const Mat& C_inv) { return k.set_hessian(sigma, W, C_inv); },

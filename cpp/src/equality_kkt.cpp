@@ -8,7 +8,7 @@
 namespace umdms {
 
 EqualityKKT::EqualityKKT(Index m, Index n, const std::vector<int>& rows, const std::vector<int>& cols, int threads)
-    : m_(m), n_(n), threads_(threads) {
+    : m_(m), n_(n), nnz_(static_cast<Index>(rows.size())), threads_(threads) {
   if (m < 1 || n < 1 || m > n) throw std::invalid_argument("EqualityKKT needs 1 <= m <= n");
   if (threads < 1) throw std::invalid_argument("threads must be >= 1");
   if (rows.size() != cols.size()) throw std::invalid_argument("rows and cols must have the same length");
@@ -149,6 +149,22 @@ const std::vector<EqualityKKT::BlockFactor<T>>& EqualityKKT::factors() const {
   else return factor_x_;
 }
 
+namespace {
+
+// D itself in double; else a copy in T, held by `own`.
+template <class T>
+const Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>& cast_blocks(const Eigen::MatrixXd& D,
+                                                                    Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>& own) {
+  if constexpr (std::is_same_v<T, double>) {
+    return D;
+  } else {
+    own = D.template cast<T>();
+    return own;
+  }
+}
+
+}  // namespace
+
 template <class T>
 bool EqualityKKT::factor(double min_allowed) {
   using M = typename BlockFactor<T>::M;
@@ -162,13 +178,15 @@ bool EqualityKKT::factor(double min_allowed) {
   for (Index j = 0; j < n_groups; ++j) {
     const Group& g = groups_[j];
     BlockFactor<T>& f = F[j];
-    const M D = g.D.template cast<T>();
+    M own_g, own_h;
+    // In double the blocks are used as they are; in extended precision they are cast once per group.
+    const auto& D = cast_blocks<T>(g.D, own_g);
     f.A.setZero(g.rows, g.rows);
     f.A.template selfadjointView<Eigen::Lower>().rankUpdate(D);
     for (const Single& s : g.singles) f.A(s.row, s.row) += T(s.value) * T(s.value);
     if (j + 1 == n_groups) continue;
     const Group& h = groups_[j + 1];
-    const M Dh = h.D.template cast<T>();
+    const auto& Dh = cast_blocks<T>(h.D, own_h);
     f.off.setZero(h.rows, g.rows);
     if (!g.dd_g.empty()) f.off.noalias() += Dh(Eigen::all, g.dd_h) * D(Eigen::all, g.dd_g).transpose();
     for (const auto& [p, q] : g.sd) f.off.col(g.singles[p].row) += T(g.singles[p].value) * Dh.col(q);
@@ -325,9 +343,10 @@ double EqualityKKT::backward_error(const Mat& R1, const Mat& R2, const Mat& A, c
   const Mat Bu = d_inv.asDiagonal() * Bm.cwiseAbs();
   for (const Group& g : groups_) {
     auto t2 = T2.middleRows(g.row0, g.rows);
-    t2.noalias() = g.D.cwiseAbs() * A(g.dense_cols, Eigen::all).cwiseAbs();
+    const Mat abs_D = g.D.cwiseAbs();
+    t2.noalias() = abs_D * A(g.dense_cols, Eigen::all).cwiseAbs();
     for (const Single& s : g.singles) t2.row(s.row) += std::abs(s.value) * A.row(s.col).cwiseAbs();
-    t.noalias() = g.D.cwiseAbs().transpose() * Bu.middleRows(g.row0, g.rows);
+    t.noalias() = abs_D.transpose() * Bu.middleRows(g.row0, g.rows);
     for (std::size_t p = 0; p < g.dense_cols.size(); ++p) T1.row(g.dense_cols[p]) += t.row(static_cast<Index>(p));
     for (const Single& s : g.singles) T1.row(s.col) += std::abs(s.value) * Bu.row(g.row0 + s.row);
   }

@@ -29,7 +29,7 @@ from typing import Any, Callable, Mapping, Optional
 
 import numpy as np
 
-from . import _core
+from . import _core, _ipopt
 
 __all__ = ["solve", "DEFAULTS"]
 
@@ -40,11 +40,7 @@ DEFAULTS = {"tol": 1e-8, "constr_viol_tol": 1e-4, "dual_inf_tol": 1.0, "max_iter
             "diverging_iterates_tol": 1e20, "refine": 10, "max_step_halvings": 10}
 # The options above that are Ipopt's too (same meaning); "refine" and "max_step_halvings" are ours.
 IPOPT_NAMES = tuple(k for k in DEFAULTS if k not in ("refine", "max_step_halvings"))
-_MESSAGES = {0: "Optimal solution found.", 1: "Solved to acceptable level.",
-             -1: "Maximum number of iterations exceeded.", -3: "Error in step computation.",
-             4: "Iterates diverging; problem might be unbounded.",
-             5: "Stopping optimization at current point as requested by user.",
-             -13: "Invalid number (NaN or Inf) in an NLP function or derivative."}
+_MESSAGES = _ipopt.STATUS  # the same statuses, worded as Ipopt words them
 
 
 class _Memory:
@@ -129,7 +125,7 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
     for it in range(int(opts["max_iter"]) + 1):
         if not (np.isfinite(f) and np.all(np.isfinite(g)) and np.all(np.isfinite(c)) and np.all(np.isfinite(jac))):
             return -13, x, f / df, _MESSAGES[-13]
-        if not kkt.factorize(jac, rows32.size):
+        if not kkt.factorize(jac):
             return -3, x, f / df, _MESSAGES[-3] + " The constraint Jacobian is rank-deficient."
         # Ipopt's order at a new iterate: least-squares multipliers once feasible (recalc_y, scaled
         # 1-norm), then the quasi-Newton pair with those multipliers, then the convergence test.

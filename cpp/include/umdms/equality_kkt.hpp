@@ -52,6 +52,7 @@ class EqualityKKT {
 
   Index n_variables() const { return n_; }
   Index n_constraints() const { return m_; }
+  Index n_nonzeros() const { return nnz_; }
   // Row group sizes of the block-tridiagonal S, and the most dense columns of a group.
   std::vector<Index> group_sizes() const;
   Index max_dense_columns() const;
@@ -60,7 +61,7 @@ class EqualityKKT {
   double min_pivot() const { return min_pivot_; }
   bool extended() const { return extended_; }
 
-  // J's values in triplet order (nnz). Returns false, and keeps no factor, when J has a zero row or
+  // J's values in triplet order (n_nonzeros()). Returns false, and keeps no factor, when J has a zero row or
   // S is not numerically positive definite: a pivot below 1e-7 in double and below 10 √ε in
   // extended precision (cond(S) beyond ~1e-2/ε, where refinement would stop converging).
   bool factorize(const double* values);
@@ -125,7 +126,7 @@ class EqualityKKT {
   template <class T>
   void solve_normal(Mat& X) const;      // S⁻¹ X in place with the factor in T
 
-  Index m_, n_;
+  Index m_, n_, nnz_;
   int threads_;
   std::vector<Group> groups_;
   std::vector<BlockFactor<double>> factor_d_;
