@@ -197,15 +197,13 @@ bool EqualityKKT::factor(double min_allowed) {
   min_pivot_ = 1.0;
   for (std::size_t j = 0; j < F.size(); ++j) {  // block Cholesky, one group after the other
     BlockFactor<T>& f = F[j];
-    if (j > 0) f.A.template selfadjointView<Eigen::Lower>().rankUpdate(F[j - 1].below, T(-1));
-    f.L.compute(f.A);
-    if (f.L.info() != Eigen::Success) return false;
-    min_pivot_ = std::min(min_pivot_, static_cast<double>(f.L.matrixLLT().diagonal().minCoeff()));
+    if (j > 0) f.A.template selfadjointView<Eigen::Lower>().rankUpdate(F[j - 1].off, T(-1));
+    Eigen::LLT<Eigen::Ref<M>> llt(f.A);  // in place: A's lower triangle becomes L
+    if (llt.info() != Eigen::Success) return false;
+    min_pivot_ = std::min(min_pivot_, static_cast<double>(f.A.diagonal().minCoeff()));
     if (!(min_pivot_ > min_allowed)) return false;
-    if (j + 1 < F.size()) {  // below = off L⁻ᵀ, in place
-      f.below = f.off;
-      f.L.matrixU().template solveInPlace<Eigen::OnTheRight>(f.below);
-    }
+    if (j + 1 < F.size())  // off becomes the factor's block under the diagonal, off L⁻ᵀ
+      f.A.template triangularView<Eigen::Lower>().adjoint().template solveInPlace<Eigen::OnTheRight>(f.off);
   }
   return true;
 }
@@ -262,17 +260,17 @@ void EqualityKKT::solve_normal(Mat& X_out) const {
     const Group& g = groups_[j];
     if (j > 0) {
       const Group& p = groups_[j - 1];
-      X.middleRows(g.row0, g.rows).noalias() -= F[j - 1].below * X.middleRows(p.row0, p.rows);
+      X.middleRows(g.row0, g.rows).noalias() -= F[j - 1].off * X.middleRows(p.row0, p.rows);
     }
-    F[j].L.matrixL().solveInPlace(X.middleRows(g.row0, g.rows));
+    F[j].A.template triangularView<Eigen::Lower>().solveInPlace(X.middleRows(g.row0, g.rows));
   }
   for (std::size_t j = groups_.size(); j-- > 0;) {
     const Group& g = groups_[j];
     if (j + 1 < groups_.size()) {
       const Group& h = groups_[j + 1];
-      X.middleRows(g.row0, g.rows).noalias() -= F[j].below.transpose() * X.middleRows(h.row0, h.rows);
+      X.middleRows(g.row0, g.rows).noalias() -= F[j].off.transpose() * X.middleRows(h.row0, h.rows);
     }
-    F[j].L.matrixU().solveInPlace(X.middleRows(g.row0, g.rows));
+    F[j].A.template triangularView<Eigen::Lower>().adjoint().solveInPlace(X.middleRows(g.row0, g.rows));
   }
   X_out = X.template cast<double>();
 }

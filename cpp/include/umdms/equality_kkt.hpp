@@ -99,11 +99,12 @@ class EqualityKKT {
     std::vector<std::pair<Index, Index>> sd, ds, ss;  // (this, next): single-dense, dense-single, single-single
   };
   template <class T>
-  struct BlockFactor {   // one group's share of the block Cholesky of S, in scalar T
+  struct BlockFactor {   // one group's share of the block Cholesky of S, in scalar T, in place
     using M = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
-    M A, off;            // S's diagonal block, and S(next, this)
-    Eigen::LLT<M> L;     // Cholesky of the Schur complement of S's diagonal block
-    M below;             // L's block under the diagonal: S(next, this) L⁻ᵀ
+    // A: S's diagonal block, then (lower triangle) L, the Cholesky factor of its Schur complement.
+    // off: S(next, this), then the factor's block under the diagonal, S(next, this) L⁻ᵀ.
+    // Two blocks a group, not four: at N = 320 the factor outgrows the L2 cache.
+    M A, off;
   };
 
   Mat scaled_times(const Mat& X) const;             // D J X   (m × p)
