@@ -14,6 +14,11 @@ namespace umdms {
 using detail::sci;
 namespace {
 
+// Matrix (27) counts as singular below this reciprocal condition estimate (as the integrator's
+// iteration matrix): partial pivoting with a condition estimate instead of a full-pivoting LU, which
+// cost a third of the rigid-motion guess.
+constexpr double kSingular = 1e-13;
+
 double inf_norm(const Vec& x) { return x.size() ? x.lpNorm<Eigen::Infinity>() : 0.0; }
 
 // Orthonormal basis of ker(J), J with full column count r.
@@ -139,8 +144,8 @@ EquilibriumResult solve_static_equilibrium(const Model& model, ModelData& d, con
     S.block(0, r + m, r, nu) = -A;
     S.block(r, 0, m, r) = d.B;
     S.block(r + m, 0, ny, r) = d.D;
-    Eigen::FullPivLU<Mat> lu_S(S);
-    if (!lu_S.isInvertible()) {
+    const Eigen::PartialPivLU<Mat> lu_S(S);
+    if (!(lu_S.rcond() > kSingular)) {
       out.message = "matrix (27) [K_t B^T -A; B 0 0; D 0 0] is singular at this configuration";
       break;
     }
@@ -188,8 +193,8 @@ EquilibriumRate equilibrium_rate(const Model& model, ModelData& d, const Eigen::
   S.block(0, r + m, r, nu) = -model.input_matrix();
   S.block(r, 0, m, r) = d.B;
   S.block(r + m, 0, ny, r) = d.D;
-  Eigen::FullPivLU<Mat> lu(S);
-  if (!lu.isInvertible()) {
+  const Eigen::PartialPivLU<Mat> lu(S);
+  if (!(lu.rcond() > kSingular)) {
     out.message = "matrix (27) is singular at this configuration";
     return out;
   }
