@@ -71,6 +71,31 @@ def test_kkt_solve_matches_a_dense_solve(k, dense_row):
     assert np.allclose(kkt.multiply_transpose(r2[:, 0]), J.T @ r2[:, 0], rtol=1e-13, atol=1e-13)
 
 
+@pytest.mark.parametrize("m", [1, 2, 3, 4, 5, 8, 9, 12, 13, 160, 163])
+def test_the_twisted_factorization_matches_a_dense_solve_and_any_thread_count(m):
+    """Every split of the groups into the two chains and the middle one (1 to 41 groups, odd and even),
+    against a dense solve; and 1, 2, 3 threads give the same bits (the twisted order and the parity
+    loops do not depend on the thread count)."""
+    n = m + 2 * (m // 4) + 3
+    rows, cols, vals = banded_jacobian(m, n, RNG)
+    J = dense(m, n, rows, cols, vals)
+    sigma, W, C_inv = lbfgs_pairs(n, 2, RNG)
+    B = sigma * np.eye(n) - W @ np.linalg.solve(C_inv, W.T)
+    r1, r2 = RNG.normal(size=(n, 3)), RNG.normal(size=(m, 3))
+    ref = np.linalg.solve(np.block([[B, J.T], [J, np.zeros((m, m))]]), np.vstack([r1, r2]))
+    results = []
+    for threads in (1, 2, 3):
+        kkt = _core.EqualityKKT(m, n, rows, cols, threads)
+        assert sum(kkt.group_sizes) == m and (m < 160 or len(kkt.group_sizes) >= 16)  # the parallel loops run
+        assert kkt.factorize(vals) and kkt.set_hessian(sigma, W, C_inv)
+        a, b, error = kkt.solve(r1, r2, 5)
+        assert error < 1e-13
+        assert np.max(np.abs(np.vstack([a, b]) - ref)) < 1e-10 * np.max(np.abs(ref))
+        results.append((a, b, kkt.least_squares_multipliers(r1[:, 0], 3), kkt.multiply_transpose(r2[:, 0])))
+    for other in results[1:]:
+        assert all(np.array_equal(x, y) for x, y in zip(results[0], other))
+
+
 def test_least_squares_multipliers_match_lstsq():
     m, n = 30, 45
     rows, cols, vals = banded_jacobian(m, n, RNG)

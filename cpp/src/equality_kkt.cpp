@@ -194,18 +194,46 @@ bool EqualityKKT::factor(double min_allowed) {
     for (const auto& [p, q] : g.ss)
       f.off(h.singles[q].row, g.singles[p].row) += T(h.singles[q].value) * T(g.singles[p].value);
   }
-  min_pivot_ = 1.0;
-  for (std::size_t j = 0; j < F.size(); ++j) {  // block Cholesky, one group after the other
-    BlockFactor<T>& f = F[j];
-    if (j > 0) f.A.template selfadjointView<Eigen::Lower>().rankUpdate(F[j - 1].off, T(-1));
-    Eigen::LLT<Eigen::Ref<M>> llt(f.A);  // in place: A's lower triangle becomes L
+  // The twisted block Cholesky (see the header): the chain above mid top-down, the one below it
+  // bottom-up, one thread each, then mid. Each chain keeps its own smallest pivot.
+  const Index mid = n_groups / 2;
+  bool ok_upper = true, ok_lower = true;
+  double pivot_upper = 1.0, pivot_lower = 1.0;
+  auto pivot = [&](BlockFactor<T>& f, double& p) {  // A's lower triangle becomes L, in place
+    Eigen::LLT<Eigen::Ref<M>> llt(f.A);
     if (llt.info() != Eigen::Success) return false;
-    min_pivot_ = std::min(min_pivot_, static_cast<double>(f.A.diagonal().minCoeff()));
-    if (!(min_pivot_ > min_allowed)) return false;
-    if (j + 1 < F.size())  // off becomes the factor's block under the diagonal, off L⁻ᵀ
-      f.A.template triangularView<Eigen::Lower>().adjoint().template solveInPlace<Eigen::OnTheRight>(f.off);
+    p = std::min(p, static_cast<double>(f.A.diagonal().minCoeff()));
+    return p > min_allowed;
+  };
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp parallel sections num_threads(std::min(threads_, 2))
+#endif
+  {
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp section
+#endif
+    for (Index j = 0; j < mid && ok_upper; ++j) {  // off_j becomes off_j L_j⁻ᵀ
+      if (j > 0) F[j].A.template selfadjointView<Eigen::Lower>().rankUpdate(F[j - 1].off, T(-1));
+      if (!(ok_upper = pivot(F[j], pivot_upper))) break;
+      F[j].A.template triangularView<Eigen::Lower>().adjoint().template solveInPlace<Eigen::OnTheRight>(F[j].off);
+    }
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp section
+#endif
+    for (Index j = n_groups - 1; j > mid && ok_lower; --j) {  // off_{j−1} becomes L_j⁻¹ off_{j−1}
+      if (j + 1 < n_groups)
+        F[j].A.template selfadjointView<Eigen::Lower>().rankUpdate(F[j].off.transpose(), T(-1));
+      if (!(ok_lower = pivot(F[j], pivot_lower))) break;
+      F[j].A.template triangularView<Eigen::Lower>().solveInPlace(F[j - 1].off);
+    }
   }
-  return true;
+  min_pivot_ = std::min(pivot_upper, pivot_lower);
+  if (!ok_upper || !ok_lower) return false;
+  BlockFactor<T>& f = F[mid];
+  if (mid > 0) f.A.template selfadjointView<Eigen::Lower>().rankUpdate(F[mid - 1].off, T(-1));
+  if (mid + 1 < n_groups) f.A.template selfadjointView<Eigen::Lower>().rankUpdate(f.off.transpose(), T(-1));
+  const bool ok = pivot(f, min_pivot_);
+  return ok;
 }
 
 bool EqualityKKT::factorize(const double* values) {
@@ -231,24 +259,50 @@ bool EqualityKKT::factorize(const double* values) {
   return true;
 }
 
+// f(j) for every group, in parallel: for loops where group j writes only its own rows.
+template <class F>
+void EqualityKKT::for_each_group(F&& f) const {
+  const Index n_groups = static_cast<Index>(groups_.size());
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp parallel for num_threads(threads_) schedule(static) if (n_groups >= 8)
+#endif
+  for (Index j = 0; j < n_groups; ++j) f(j);
+}
+
+// f(j) for the even groups, then for the odd ones, each half in parallel: for loops that add into
+// J's columns. A column lies in at most two consecutive groups, so groups of one parity share none;
+// each column gets its two terms in the same order for any thread count.
+template <class F>
+void EqualityKKT::for_each_group_by_parity(F&& f) const {
+  const Index n_groups = static_cast<Index>(groups_.size());
+  for (Index parity = 0; parity < 2; ++parity) {
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp parallel for num_threads(threads_) schedule(static) if (n_groups >= 16)
+#endif
+    for (Index j = parity; j < n_groups; j += 2) f(j);
+  }
+}
+
 EqualityKKT::Mat EqualityKKT::scaled_times(const Mat& X) const {
   Mat out(m_, X.cols());
-  for (const Group& g : groups_) {
+  for_each_group([&](Index j) {
+    const Group& g = groups_[j];
     auto o = out.middleRows(g.row0, g.rows);
     o.noalias() = g.D * X(g.dense_cols, Eigen::all);
     for (const Single& s : g.singles) o.row(s.row) += s.value * X.row(s.col);
-  }
+  });
   return out;
 }
 
 EqualityKKT::Mat EqualityKKT::scaled_transpose_times(const Mat& Y) const {
-  Mat out = Mat::Zero(n_, Y.cols()), t;
-  for (const Group& g : groups_) {
+  Mat out = Mat::Zero(n_, Y.cols());
+  for_each_group_by_parity([&](Index j) {
+    const Group& g = groups_[j];
     const auto y = Y.middleRows(g.row0, g.rows);
-    t.noalias() = g.D.transpose() * y;
+    const Mat t = g.D.transpose() * y;
     for (std::size_t p = 0; p < g.dense_cols.size(); ++p) out.row(g.dense_cols[p]) += t.row(static_cast<Index>(p));
     for (const Single& s : g.singles) out.row(s.col) += s.value * y.row(s.row);
-  }
+  });
   return out;
 }
 
@@ -256,21 +310,52 @@ template <class T>
 void EqualityKKT::solve_normal(Mat& X_out) const {
   const auto& F = factors<T>();
   typename BlockFactor<T>::M X = X_out.template cast<T>();
-  for (std::size_t j = 0; j < groups_.size(); ++j) {
-    const Group& g = groups_[j];
-    if (j > 0) {
-      const Group& p = groups_[j - 1];
-      X.middleRows(g.row0, g.rows).noalias() -= F[j - 1].off * X.middleRows(p.row0, p.rows);
+  const Index n_groups = static_cast<Index>(groups_.size()), mid = n_groups / 2;
+  auto rows = [&](Index j) { return X.middleRows(groups_[j].row0, groups_[j].rows); };
+  auto L = [&](Index j) { return F[j].A.template triangularView<Eigen::Lower>(); };
+  // L y = x: the two chains towards mid, then mid.
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp parallel sections num_threads(std::min(threads_, 2))
+#endif
+  {
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp section
+#endif
+    for (Index j = 0; j < mid; ++j) {
+      if (j > 0) rows(j).noalias() -= F[j - 1].off * rows(j - 1);
+      L(j).solveInPlace(rows(j));
     }
-    F[j].A.template triangularView<Eigen::Lower>().solveInPlace(X.middleRows(g.row0, g.rows));
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp section
+#endif
+    for (Index j = n_groups - 1; j > mid; --j) {
+      if (j + 1 < n_groups) rows(j).noalias() -= F[j].off.transpose() * rows(j + 1);
+      L(j).solveInPlace(rows(j));
+    }
   }
-  for (std::size_t j = groups_.size(); j-- > 0;) {
-    const Group& g = groups_[j];
-    if (j + 1 < groups_.size()) {
-      const Group& h = groups_[j + 1];
-      X.middleRows(g.row0, g.rows).noalias() -= F[j].off.transpose() * X.middleRows(h.row0, h.rows);
+  if (mid > 0) rows(mid).noalias() -= F[mid - 1].off * rows(mid - 1);
+  if (mid + 1 < n_groups) rows(mid).noalias() -= F[mid].off.transpose() * rows(mid + 1);
+  L(mid).solveInPlace(rows(mid));
+  // Lᵀ x = y: mid, then the two chains away from it.
+  L(mid).adjoint().solveInPlace(rows(mid));
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp parallel sections num_threads(std::min(threads_, 2))
+#endif
+  {
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp section
+#endif
+    for (Index j = mid - 1; j >= 0; --j) {
+      rows(j).noalias() -= F[j].off.transpose() * rows(j + 1);
+      L(j).adjoint().solveInPlace(rows(j));
     }
-    F[j].A.template triangularView<Eigen::Lower>().adjoint().solveInPlace(X.middleRows(g.row0, g.rows));
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp section
+#endif
+    for (Index j = mid + 1; j < n_groups; ++j) {
+      rows(j).noalias() -= F[j - 1].off * rows(j - 1);
+      L(j).adjoint().solveInPlace(rows(j));
+    }
   }
   X_out = X.template cast<double>();
 }
@@ -337,17 +422,18 @@ double EqualityKKT::backward_error(const Mat& R1, const Mat& R2, const Mat& A, c
   // T1 = σ|A| + |J|ᵀ|Bm| (+ |low-rank A|), T2 = D |J| |A|.
   // |K||x| with |J| from the scaled blocks (|J| = D⁻¹|D J|); the low-rank term by its computed size.
   const Vec d_inv = d_.cwiseInverse();
-  Mat T1 = sigma_ * A.cwiseAbs(), T2 = Mat::Zero(m_, A.cols()), t;
+  Mat T1 = sigma_ * A.cwiseAbs(), T2 = Mat::Zero(m_, A.cols());
   const Mat Bu = d_inv.asDiagonal() * Bm.cwiseAbs();
-  for (const Group& g : groups_) {
+  for_each_group_by_parity([&](Index j) {
+    const Group& g = groups_[j];
     auto t2 = T2.middleRows(g.row0, g.rows);
     const Mat abs_D = g.D.cwiseAbs();
     t2.noalias() = abs_D * A(g.dense_cols, Eigen::all).cwiseAbs();
     for (const Single& s : g.singles) t2.row(s.row) += std::abs(s.value) * A.row(s.col).cwiseAbs();
-    t.noalias() = abs_D.transpose() * Bu.middleRows(g.row0, g.rows);
+    const Mat t = abs_D.transpose() * Bu.middleRows(g.row0, g.rows);
     for (std::size_t p = 0; p < g.dense_cols.size(); ++p) T1.row(g.dense_cols[p]) += t.row(static_cast<Index>(p));
     for (const Single& s : g.singles) T1.row(s.col) += std::abs(s.value) * Bu.row(g.row0 + s.row);
-  }
+  });
   if (W_.cols() > 0) T1 += (W_ * c_inv_lu_.solve(W_.transpose() * A)).cwiseAbs();
   // Normwise per block row; the constraint rows in the scaling of S (unit row norms, T2 already so).
   const double s1 = (T1 + R1.cwiseAbs()).maxCoeff();

@@ -10,7 +10,10 @@
 // about five digits). One factor serves any σ, so the least-squares multipliers cost no second
 // factorization.
 //
-// S is factored as a block-tridiagonal matrix with dense blocks. The row groups come from J's
+// S is factored as a block-tridiagonal matrix with dense blocks, "twisted": the groups above the
+// middle one are eliminated top-down, those below it bottom-up, the middle one last. The two chains are
+// independent (a thread each; the sequential Cholesky was most of the factorization), and the order
+// is the same for any thread count, so are the results. The row groups come from J's
 // pattern, once: each group holds every row that couples (shares a column) with the group before
 // it, so S has no entry beyond the first off-diagonal block. For the time-ordered NLPs (shooting,
 // transcription) a group is one node's constraints, so the blocks are small (35 rows on the benchmark)
@@ -102,11 +105,16 @@ class EqualityKKT {
   struct BlockFactor {   // one group's share of the block Cholesky of S, in scalar T, in place
     using M = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
     // A: S's diagonal block, then (lower triangle) L, the Cholesky factor of its Schur complement.
-    // off: S(next, this), then the factor's block under the diagonal, S(next, this) L⁻ᵀ.
+    // off: S(next, this), then the factor's block that couples the two groups: S(next, this) L_this⁻ᵀ
+    // above the middle group, L_next⁻¹ S(next, this) from the middle one on.
     // Two blocks a group, not four: at N = 320 the factor outgrows the L2 cache.
     M A, off;
   };
 
+  template <class F>
+  void for_each_group(F&& f) const;
+  template <class F>
+  void for_each_group_by_parity(F&& f) const;
   Mat scaled_times(const Mat& X) const;             // D J X   (m × p)
   Mat scaled_transpose_times(const Mat& Y) const;   // (D J)ᵀ Y (n × p)
   void solve_normal(Mat& X) const;                  // S⁻¹ X in place, with the current factor
