@@ -43,6 +43,19 @@ IPOPT_NAMES = tuple(k for k in DEFAULTS if k not in ("refine", "max_step_halving
 _MESSAGES = _ipopt.STATUS  # the same statuses, worded as Ipopt words them
 
 
+# Products of long vectors without BLAS. numpy hands dot products beyond ~10⁴ entries and every
+# matrix product to OpenBLAS's thread pool, whose threads then spin for a while on the cores that the
+# next evaluation's OpenMP threads need (N = 320 on 2 cores: evaluations 0.21 → 0.28 s, the KKT work
+# 0.18 → 0.40 s). A ufunc reduction or einsum stays on the calling thread.
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.multiply(a, b).sum())
+
+
+def _gram(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Aᵀ B."""
+    return np.einsum("ij,ik->jk", A, B)
+
+
 class _Memory:
     """The newest limited-memory pairs (s, y) and the compact form B = σI − W C Wᵀ."""
 
@@ -57,8 +70,8 @@ class _Memory:
         """Adds the pair unless it is too small or not curved enough; after max_skipping skips in a row
         the memory starts again (Ipopt's rule)."""
         eps = np.finfo(float).eps
-        sy = float(s @ y)
-        if float(np.abs(s).max()) < 100 * eps or not sy > math.sqrt(eps) * np.linalg.norm(s) * np.linalg.norm(y):
+        sy = _dot(s, y)
+        if float(np.abs(s).max()) < 100 * eps or not sy > math.sqrt(eps * _dot(s, s) * _dot(y, y)):
             self.skipped += 1
             if self.skipped >= self.max_skipping:
                 self.reset()
@@ -69,16 +82,16 @@ class _Memory:
         if len(self.S) > self.history:
             self.S.pop(0)
             self.Y.pop(0)
-        self.sigma = min(max(sy / float(s @ s), 1e-8), 1e8)
+        self.sigma = min(max(sy / _dot(s, s), 1e-8), 1e8)
         return True
 
     def compact(self) -> tuple[float, np.ndarray, np.ndarray]:
         if not self.S:
             return self.sigma, np.zeros((self.n, 0)), np.zeros((0, 0))
         S, Y = np.column_stack(self.S), np.column_stack(self.Y)
-        SY = S.T @ Y
+        SY = _gram(S, Y)
         L = np.tril(SY, -1)
-        C_inv = np.block([[self.sigma * (S.T @ S), L], [L.T, -np.diag(np.diag(SY))]])
+        C_inv = np.block([[self.sigma * _gram(S, S), L], [L.T, -np.diag(np.diag(SY))]])
         return self.sigma, np.hstack([self.sigma * S, Y]), C_inv
 
 

@@ -149,7 +149,7 @@ class _Driver:
         self.history.append({"iteration": iteration, "objective": objective, "inf_pr": inf_pr, "inf_du": inf_du,
                              "time": elapsed})
         X = x.reshape(self._N + 1, self._nx)
-        self.iterates.append(X[:, : self._r] @ self._internal)
+        self.iterates.append(np.einsum("ij,j->i", X[:, : self._r], self._internal))  # no BLAS: see _sqp._dot
         if self.progress:
             if iteration == 0:
                 print(f"{'iter':>4s}  {'objective':>14s}  {'constr viol':>11s}  {'dual inf':>9s}  {'time':>8s}",
