@@ -121,26 +121,34 @@ def test_a_rank_deficient_jacobian_is_reported():
 
 
 @pytest.mark.skipif(np.finfo(np.longdouble).nmant != 63, reason="no 80-bit long double on this platform")
-@pytest.mark.parametrize("seed", [1, 2, 3])
-def test_an_ill_conditioned_jacobian_is_factored_in_extended_precision(seed):
-    """Two rows 3e-8 apart: cond(J Jᵀ) ~ 1e15 is beyond the double factor (a pivot below 1e-7) but not
-    beyond the extended one, whose refined solve is backward stable: ‖r − Kx‖ / (‖K‖‖x‖ + ‖r‖) at
-    rounding level, checked here with numpy. (Forward errors mean little at cond(K) ~ 1e15.)"""
+def test_an_ill_conditioned_jacobian_is_solved_in_extended_precision_where_double_stalls():
+    """Two rows 3e-8 apart: cond(J Jᵀ) ~ 1e15. The double factor is refused (a pivot below 1e-8), or kept
+    until its refinement stalls above 1e-10, or good enough; each way the refined solve ends backward
+    stable: ‖r − Kx‖ / (‖K‖‖x‖ + ‖r‖) at rounding level, checked with numpy (forward errors mean little
+    at cond(K) ~ 1e15), and its own error measure below 1e-12. After an extended solve the next
+    factorization starts in extended precision. The seeds cover all three ways."""
     m, n = 24, 40
-    rng = np.random.default_rng(seed)
-    rows, cols, vals = banded_jacobian(m, n, rng)
-    J = dense(m, n, rows, cols, vals)
-    J[5] = J[4] + 3e-8 * np.where(J[4] != 0, rng.normal(size=n), 0.0)
-    r, c = np.nonzero(J)
-    kkt = _core.EqualityKKT(m, n, r.astype(np.int32), c.astype(np.int32))
-    assert kkt.factorize(J[r, c]) and kkt.extended and kkt.min_pivot < 1e-7
-    assert kkt.set_hessian(1.5, np.zeros((n, 0)), np.zeros((0, 0)))
-    rhs = rng.normal(size=(n + m, 1))
-    a, b, error = kkt.solve(rhs[:n], rhs[n:], 10)
-    K = np.block([[1.5 * np.eye(n), J.T], [J, np.zeros((m, m))]])
-    x = np.vstack([a, b])
-    backward = np.max(np.abs(rhs - K @ x)) / (np.linalg.norm(K, np.inf) * np.max(np.abs(x)) + np.max(np.abs(rhs)))
-    assert error < 1e-12 and backward < 1e-15
+    ways = set()
+    for seed in range(1, 9):
+        rng = np.random.default_rng(seed)
+        rows, cols, vals = banded_jacobian(m, n, rng)
+        J = dense(m, n, rows, cols, vals)
+        J[5] = J[4] + 3e-8 * np.where(J[4] != 0, rng.normal(size=n), 0.0)
+        r, c = np.nonzero(J)
+        kkt = _core.EqualityKKT(m, n, r.astype(np.int32), c.astype(np.int32))
+        assert kkt.factorize(J[r, c]) and kkt.min_pivot < 1e-7
+        factored_extended = kkt.extended
+        assert kkt.set_hessian(1.5, np.zeros((n, 0)), np.zeros((0, 0)))
+        rhs = rng.normal(size=(n + m, 1))
+        a, b, error = kkt.solve(rhs[:n], rhs[n:], 10)
+        ways.add((factored_extended, kkt.extended))
+        K = np.block([[1.5 * np.eye(n), J.T], [J, np.zeros((m, m))]])
+        x = np.vstack([a, b])
+        backward = np.max(np.abs(rhs - K @ x)) / (np.linalg.norm(K, np.inf) * np.max(np.abs(x)) + np.max(np.abs(rhs)))
+        assert error < 1e-12 and backward < 1e-15
+        if kkt.extended:
+            assert kkt.factorize(J[r, c]) and kkt.extended
+    assert ways == {(True, True), (False, True), (False, False)}
 
 
 def test_the_benchmark_kkt_groups_are_the_shooting_nodes():

@@ -49,7 +49,7 @@ void bind_equality_kkt(py::module_& m) {
           "False when the Woodbury capacitance is singular.")
       .def(
           "solve",
-          [](const EqualityKKT& k, const Mat& R1, const Mat& R2, int refine) {
+          [](EqualityKKT& k, const Mat& R1, const Mat& R2, int refine) {
             if (R1.rows() != k.n_variables() || R2.rows() != k.n_constraints() || R1.cols() != R2.cols())
               throw std::invalid_argument("r1 must be n x p and r2 m x p");
             if (!R1.allFinite() || !R2.allFinite()) throw std::invalid_argument("right side contains NaN or inf");

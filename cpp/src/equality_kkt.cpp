@@ -240,23 +240,44 @@ bool EqualityKKT::factorize(const double* values) {
   factored_ = false;
   min_pivot_ = 0.0;
   if (!assemble(values)) return false;
-  // S has a unit diagonal, so a pivot p means cond(S) ≳ 1/p². Double stops at p = 1e-7 (cond 1e14, where
-  // refinement gains little per step); extended at 10 √ε (cond 1e-2/ε), a decade above the pivots of
-  // an exactly singular S (~√ε).
-  // Once a factorization needed extended precision, the next ones (J changes little between SQP
-  // iterations) go there directly instead of failing in double first.
+  // S has a unit diagonal, so a pivot p means cond(S) ≥ 1/p². Double is refused at p = 1e-8 (cond 1e16:
+  // no digit left); below that, whether double suffices is for the refinement of solve() to find out
+  // (upgrade_to_extended). Extended is refused at 10 √ε (cond 1e-2/ε), a decade above the pivots of an
+  // exactly singular S (~√ε).
+  // Once a solve needed extended precision, the next factorizations (J changes little between SQP
+  // iterations) go there directly.
   const bool try_double = !extended_ || std::is_same_v<Extended, double>;
   extended_ = false;
-  if (!try_double || !factor<double>(1e-7)) {
+  if (!try_double || !factor<double>(1e-8)) {
     if constexpr (std::is_same_v<Extended, double>) return false;
-    const double eps = static_cast<double>(std::numeric_limits<Extended>::epsilon());
     extended_ = true;
-    if (!factor<Extended>(10.0 * std::sqrt(eps))) return false;
+    if (!factor<Extended>(extended_min_pivot())) return false;
   }
   factored_ = true;
   W_.resize(n_, 0);
+  C_inv_.resize(0, 0);
   sigma_ = 1.0;
   return true;
+}
+
+double EqualityKKT::extended_min_pivot() {
+  return 10.0 * std::sqrt(static_cast<double>(std::numeric_limits<Extended>::epsilon()));
+}
+
+bool EqualityKKT::upgrade_to_extended() {
+  if constexpr (std::is_same_v<Extended, double>) {
+    return false;
+  } else {
+    if (extended_) return false;
+    const double pivot = min_pivot_;
+    if (!factor<Extended>(extended_min_pivot())) {  // keep the double factor
+      min_pivot_ = pivot;
+      return false;
+    }
+    extended_ = true;
+    woodbury();  // K0⁻¹ [W; 0] again, with the new factor
+    return true;
+  }
 }
 
 // f(j) for every group, in parallel: for loops where group j writes only its own rows.
@@ -405,13 +426,17 @@ bool EqualityKKT::set_hessian(double sigma, const Mat& W, const Mat& C_inv) {
     throw std::invalid_argument("W must be n x k and C_inv k x k");
   sigma_ = sigma;
   W_ = W;
-  if (W.cols() == 0) return true;
-  solve_sigma(sigma, W, Mat::Zero(m_, W.cols()), Wa_, Wb_);
-  // K = K0 − U C Uᵀ with U = [W; 0]: K⁻¹ = K0⁻¹ + K0⁻¹U (C⁻¹ − Uᵀ K0⁻¹ U)⁻¹ Uᵀ K0⁻¹.
-  const Mat cap = C_inv - W.transpose() * Wa_;
-  cap_.compute(cap);
-  c_inv_lu_.compute(C_inv);
+  C_inv_ = C_inv;
+  return woodbury();
+}
 
+bool EqualityKKT::woodbury() {
+  if (W_.cols() == 0) return true;
+  solve_sigma(sigma_, W_, Mat::Zero(m_, W_.cols()), Wa_, Wb_);
+  // K = K0 − U C Uᵀ with U = [W; 0]: K⁻¹ = K0⁻¹ + K0⁻¹U (C⁻¹ − Uᵀ K0⁻¹ U)⁻¹ Uᵀ K0⁻¹.
+  const Mat cap = C_inv_ - W_.transpose() * Wa_;
+  cap_.compute(cap);
+  c_inv_lu_.compute(C_inv_);
   // Singular when its pivots span more than 14 decades (scale-free: the capacitance shrinks like ‖s‖²).
   const Vec pivots = cap_.matrixLU().diagonal().cwiseAbs();
   return pivots.allFinite() && pivots.minCoeff() > 1e-14 * pivots.maxCoeff();
@@ -443,9 +468,20 @@ double EqualityKKT::backward_error(const Mat& R1, const Mat& R2, const Mat& A, c
   return std::max(e1 > 0.0 ? e1 / s1 : 0.0, e2 > 0.0 ? e2 / s2 : 0.0);
 }
 
-double EqualityKKT::solve(const Mat& R1, const Mat& R2, Mat& A, Mat& Bm, int refine) const {
+double EqualityKKT::solve(const Mat& R1, const Mat& R2, Mat& A, Mat& Bm, int refine) {
   if (!factored_) throw std::logic_error("EqualityKKT::solve before a successful factorize");
   solve_low_rank(R1, R2, A, Bm);
+  double error = refine_solution(R1, R2, A, Bm, refine);
+  // Refinement stalled above what the SQP accepts: the double factor has too few digits for this J.
+  // Start again on the extended factor (the double iterate is too far off for refinement to gain on).
+  if (error > 1e-10 && upgrade_to_extended()) {
+    solve_low_rank(R1, R2, A, Bm);
+    error = refine_solution(R1, R2, A, Bm, refine);
+  }
+  return error;
+}
+
+double EqualityKKT::refine_solution(const Mat& R1, const Mat& R2, Mat& A, Mat& Bm, int refine) const {
   double error = INFINITY;
   Mat Y1, Y2, dA, dB, best_A, best_B;
   for (int it = 0;; ++it) {

@@ -22,8 +22,9 @@
 // Any J works; a J that couples everything gives one dense block.
 //
 // S is formed and factored in double, and again in extended precision (x86's 80-bit long double,
-// ε = 1.1e-19; where there is none, double only) when the double factor has a pivot below 1e-7, i.e.
-// cond(S) beyond ~1e14 (and directly in extended precision after a factorization that needed it). On
+// ε = 1.1e-19; where there is none, double only) when the double factor has a pivot below 1e-8, i.e.
+// cond(S) beyond 1e16, or when a solve's refinement on the double factor stalls above a backward
+// error of 1e-10 (and directly in extended precision after a factorization that needed it). On
 // shooting NLPs cond(S) grows like N⁴ (1e11 at N = 80, 1e15 at 640: the output constraints of
 // consecutive nodes nearly repeat each other); in double, refinement then gains little per step and
 // stops converging near N = 1000. The extended factor costs ~8× the double one (Eigen has
@@ -65,7 +66,7 @@ class EqualityKKT {
   bool extended() const { return extended_; }
 
   // J's values in triplet order (n_nonzeros()). Returns false, and keeps no factor, when J has a zero row or
-  // S is not numerically positive definite: a pivot below 1e-7 in double and below 10 √ε in
+  // S is not numerically positive definite: a pivot below 1e-8 in double and below 10 √ε in
   // extended precision (cond(S) beyond ~1e-2/ε, where refinement would stop converging).
   bool factorize(const double* values);
 
@@ -77,7 +78,9 @@ class EqualityKKT {
   // to `refine` refinement steps (fewer once they stop gaining or reach 1e-12); returns the backward error
   // ‖r − K x‖∞ / ‖|K||x| + |r|‖∞ of the result per block row, the constraint rows scaled to unit
   // norm: ~1e-16 for a backward-stable solve.
-  double solve(const Mat& R1, const Mat& R2, Mat& A, Mat& Bm, int refine) const;
+  // Where refinement stalls above 1e-10 on the double factor, S is factored again in extended
+  // precision (kept for later factorizations, see factorize) and the refinement goes on there.
+  double solve(const Mat& R1, const Mat& R2, Mat& A, Mat& Bm, int refine);
 
   // λ minimizing ‖g + Jᵀλ‖₂ (the least-squares multiplier estimate), refined up to `refine` times.
   Vec least_squares_multipliers(const Vec& g, int refine) const;
@@ -120,6 +123,10 @@ class EqualityKKT {
   void solve_normal(Mat& X) const;                  // S⁻¹ X in place, with the current factor
   void solve_sigma(double sigma, const Mat& R1, const Mat& R2, Mat& A, Mat& Bm) const;
   void solve_low_rank(const Mat& R1, const Mat& R2, Mat& A, Mat& Bm) const;
+  double refine_solution(const Mat& R1, const Mat& R2, Mat& A, Mat& Bm, int refine) const;  // returns solve()'s error
+  bool woodbury();  // Wa_, Wb_ and the capacitance from W_, C_inv_ with the current factor
+  static double extended_min_pivot();
+  bool upgrade_to_extended();  // the factor again in extended precision; false where none or singular there
   void apply(double sigma, bool low_rank, const Mat& A, const Mat& Bm, Mat& Y1, Mat& Y2) const;
   // The backward error of solve() for x = (A, Bm), r = (R1, R2), residuals E1, E2 already formed.
   double backward_error(const Mat& R1, const Mat& R2, const Mat& A, const Mat& Bm, const Mat& E1,
@@ -146,7 +153,7 @@ class EqualityKKT {
   double min_pivot_ = 0.0;
   // Hessian of the current solves
   double sigma_ = 1.0;
-  Mat W_, Wa_, Wb_;                          // W and K0⁻¹ [W; 0]
+  Mat W_, C_inv_, Wa_, Wb_;                  // W, C⁻¹ and K0⁻¹ [W; 0]
   Eigen::PartialPivLU<Mat> cap_, c_inv_lu_;  // capacitance C⁻¹ − Wᵀ Wa, and C⁻¹
 };
 
