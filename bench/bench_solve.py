@@ -4,8 +4,13 @@ ratio, plus the speed-up of one NLP evaluation (all intervals with sensitivities
 against 1, timed in the same run. Medians of repeats. "used" names the solver that produced the
 result (the SQP hands over to Ipopt where its linear algebra fails).
 
+A last table checks "solve time at most linear in N": solve time per interval for --scaling-N with
+the default solver on the most threads, the N interleaved round by round (--rounds), so that the shared
+machine's slow and fast phases fall on every N alike.
+
     python bench/bench_solve.py [--N 40 80 160 320 640 1280] [--M 5] [--repeats 5] [--threads 1 2]
                                 [--line-search auto filter] [--nlp-solver ipopt sqp]
+                                [--scaling-N 40 80 160 320] [--rounds 7]
 """
 from __future__ import annotations
 
@@ -36,6 +41,20 @@ def eval_time(problem, N, M, threads, repeats):
     return statistics.median(samples)
 
 
+def interleaved_scaling(problem, Ns, M, threads, rounds) -> None:
+    """Median solve time per interval for each N, one solve of every N per round."""
+    times = {N: [] for N in Ns}
+    for _ in range(rounds):
+        for N in Ns:
+            times[N].append(umdms.solve_dms(problem, N=N, M=M, threads=threads, progress=False).timings["total"])
+    base = statistics.median(times[Ns[0]]) / Ns[0]
+    print(f"\nsolve time per interval, default solver, {threads} thread(s), N interleaved over {rounds} rounds:")
+    print(f"{'N':>5s} {'solve [s]':>10s} {'per interval [ms]':>18s} {'relative to N = ' + str(Ns[0]):>20s}")
+    for N in Ns:
+        med = statistics.median(times[N])
+        print(f"{N:5d} {med:10.3f} {med / N * 1e3:18.3f} {med / N / base:20.2f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--N", type=int, nargs="+", default=[40, 80, 160, 320, 640, 1280])
@@ -44,6 +63,8 @@ def main() -> None:
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--line-search", nargs="+", default=["auto"], choices=["auto", "filter", "none"])
     ap.add_argument("--nlp-solver", nargs="+", default=["ipopt", "sqp"], choices=["ipopt", "sqp"])
+    ap.add_argument("--scaling-N", type=int, nargs="*", default=[40, 80, 160, 320])
+    ap.add_argument("--rounds", type=int, default=7)
     args = ap.parse_args()
     problem = cart_three_arms_problem()
     umdms.solve_dms(problem, N=20, M=args.M, threads=1, progress=False)  # warm up imports and caches
@@ -76,6 +97,8 @@ def main() -> None:
                 if th != 1:
                     print(f"      evaluation speed-up on {th} threads: {evals[1] / evals[th]:.2f} "
                           f"(efficiency {evals[1] / evals[th] / th:.0%})")
+    if args.scaling_N:
+        interleaved_scaling(problem, sorted(args.scaling_N), args.M, max(args.threads), args.rounds)
 
 
 if __name__ == "__main__":
