@@ -10,12 +10,12 @@
 // about five digits). One factor serves any σ, so the least-squares multipliers cost no second
 // factorization.
 //
-// S is factored as a block-tridiagonal matrix with dense blocks, "twisted": the groups above the
-// middle one are eliminated top-down, those below it bottom-up, the middle one last. The two chains are
-// independent (a thread each; the sequential Cholesky was most of the factorization), and the order
-// is the same for any thread count, so are the results. The row groups come from J's
-// pattern, once: each group holds every row that couples (shares a column) with the group before
-// it, so S has no entry beyond the first off-diagonal block. For the time-ordered NLPs (shooting,
+// S is factored as a block-tridiagonal matrix with dense blocks. The row groups come from J's pattern,
+// once: each group holds every row that couples (shares a column) with the group before it, so S has
+// no entry beyond the first off-diagonal block. The Cholesky is "twisted": the groups above the middle
+// one are eliminated top-down, those below it bottom-up, the middle one last. The two chains are
+// independent (a thread each; the sequential sweep was most of the factorization), and the order is
+// the same for any thread count, so are the results. For the time-ordered NLPs (shooting,
 // transcription) a group is one node's constraints, so the blocks are small (35 rows on the benchmark)
 // and the whole factorization runs in dense kernels: O(m) time and memory. A column with a single
 // entry in a group (the −I of a continuity condition) is kept apart: it only adds to S's diagonal.
