@@ -35,6 +35,7 @@ def check_tangents(model: umdms.Model, q, v, a, lam) -> dict[str, float]:
         "dBv_dq": rel_error(ev.dBv_dq, central_jacobian(lambda qq: model.evaluate(qq, what="B").B @ v, q)),
         "dHv_dq": rel_error(ev.dHv_dq, central_jacobian(lambda qq: model.evaluate(qq, v, what="dBv_dq").dBv_dq @ v, q)),
         "D": rel_error(ev.D, central_jacobian(lambda qq: model.evaluate(qq, what="y").y, q)),
+        "dDv_dq": rel_error(ev.dDv_dq, central_jacobian(lambda qq: model.evaluate(qq, what="D").D @ v, q)),
     }
     return errors
 

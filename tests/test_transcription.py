@@ -16,8 +16,9 @@ PROBLEM = cart_three_arms_problem()
 def small_dt(N=6):
     t = np.linspace(PROBLEM.t0, PROBLEM.tf, N + 1)
     rigid = rigid_motion(PROBLEM, t)
-    nlp = _core.TranscriptionNLP(PROBLEM.model.core, N, PROBLEM.t0, PROBLEM.tf, 0.8, PROBLEM.trajectory(t),
-                                 PROBLEM.objective_terms(N, rigid.q))
+    Y, Yd, _ = PROBLEM.trajectory.evaluate(t)
+    nlp = _core.TranscriptionNLP(PROBLEM.model.core, N, PROBLEM.t0, PROBLEM.tf, 0.8, Y,
+                                 PROBLEM.objective_terms(N, rigid.q), Yd[0])
     vdot = np.gradient(rigid.v, t[1] - t[0], axis=0)
     x0 = np.hstack([rigid.q, rigid.v, vdot, vdot, rigid.lam, rigid.u]).ravel()
     return nlp, x0
@@ -52,14 +53,18 @@ def test_dt_agrees_with_dms_on_the_same_time_grid():
     T1 = 1  # the torque of arm 1
     assert np.max(np.abs(dt.u[:, T1] - dms.u[:, T1])) <= 0.05 * np.max(np.abs(dms.u[:, T1]))
     assert dt.output_error()["dense_max"] < 1e-8  # DT enforces the outputs at every step
+    # and the output rate at t0 (the task starts at rest); DMS's comes out near it by itself
+    D = PROBLEM.model.evaluate(dt.q[0], what="D").D
+    assert np.max(np.abs(D @ dt.v[0] - PROBLEM.trajectory.evaluate(PROBLEM.t0)[1])) < 1e-6
 
 
-def test_dt_360_steps_agrees_with_dms_120_intervals_at_rho_inf_0():
-    """Issue #5's bound, DT with 360 steps against DMS with N = 120, M = 3 (same h), at ρ∞ = 0: β and
-    T1 within 5 % of their peaks (measured: 1.3 % and 0.6 %). At ρ∞ = 0.8 DT's inputs zig-zag from
-    step to step as it iterates (README, direct transcription), so the bound is tested where DT converges."""
-    dt = umdms.solve_dt(PROBLEM, N=360, rho_inf=0.0, progress=False)
-    dms = umdms.solve_dms(PROBLEM, N=120, M=3, rho_inf=0.0, threads=2, progress=False,
+@pytest.mark.parametrize("rho_inf", [0.8, 0.0])
+def test_dt_360_steps_agrees_with_dms_120_intervals(rho_inf):
+    """Issue #5's bound, DT with 360 steps against DMS with N = 120, M = 3 (same h): β and T1 within 5 %
+    of their peaks (measured: β 0.013 %, T1 0.13 % at ρ∞ = 0.8; 2.1 % and 0.6 % at ρ∞ = 0). Before DT
+    had the output rate condition at t0, it did not converge at ρ∞ = 0.8 and its T1 zig-zagged 13 % off."""
+    dt = umdms.solve_dt(PROBLEM, N=360, rho_inf=rho_inf, progress=False)
+    dms = umdms.solve_dms(PROBLEM, N=120, M=3, rho_inf=rho_inf, threads=2, progress=False,
                           ipopt_options={"tol": 1e-9, "constr_viol_tol": 1e-6})
     assert dt.success and dt.status == 0, dt.message
     assert dms.success, dms.message

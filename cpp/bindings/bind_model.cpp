@@ -117,7 +117,8 @@ void bind_model(py::module_& m) {
       .def_property_readonly("dBv_dq", [](const ModelData& d) { return Mat(d.dBv_dq); })
       .def_property_readonly("dHv_dq", [](const ModelData& d) { return Mat(d.dHv_dq); })
       .def_property_readonly("y", [](const ModelData& d) { return Vec(d.y); })
-      .def_property_readonly("D", [](const ModelData& d) { return Mat(d.D); });
+      .def_property_readonly("D", [](const ModelData& d) { return Mat(d.D); })
+      .def_property_readonly("dDv_dq", [](const ModelData& d) { return Mat(d.dDv_dq); });
 
   m.def(
       "evaluate",

@@ -1,6 +1,7 @@
 // The direct transcription NLP: structure and one evaluation.
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
 
 #include "checks.hpp"
 #include "nlp_common.hpp"
@@ -15,12 +16,15 @@ void bind_transcription(py::module_& m) {
                                                       "eqs. (1-3) at every step as constraints.");
   bind::bind_nlp_common(cls);
   cls.def(py::init([](std::shared_ptr<Model> model, int K, double t0, double tf, double rho_inf, const Mat& y_d,
-                       const py::list& terms) {
+                       const py::list& terms, const std::optional<Vec>& ydot_d0) {
              if (!y_d.allFinite()) throw std::invalid_argument("y_d contains NaN or inf");
-             return std::make_unique<TranscriptionNLP>(model, K, t0, tf, rho_inf, y_d, bind::objective_terms(terms));
+             if (ydot_d0 && !ydot_d0->allFinite()) throw std::invalid_argument("ydot_d0 contains NaN or inf");
+             return std::make_unique<TranscriptionNLP>(model, K, t0, tf, rho_inf, y_d, bind::objective_terms(terms),
+                                                       ydot_d0 ? *ydot_d0 : Vec());
            }),
-           "model"_a.none(false), "K"_a, "t0"_a, "tf"_a, "rho_inf"_a, "y_d"_a, "objective"_a,
-           "y_d: (K+1, n_y) outputs at the step times; objective: list of (a (2r+s), b (K+1), weight, terminal).")
+           "model"_a.none(false), "K"_a, "t0"_a, "tf"_a, "rho_inf"_a, "y_d"_a, "objective"_a, "ydot_d0"_a = py::none(),
+           "y_d: (K+1, n_y) outputs at the step times; objective: list of (a (2r+s), b (K+1), weight, terminal); "
+           "ydot_d0: (n_y,) output rate at t0, a condition D(q0) v0 = ydot_d0 (None: no such row).")
       .def(
           "evaluate",
           [](TranscriptionNLP& p, const Eigen::Ref<const Vec>& x, bool with_jacobian) {

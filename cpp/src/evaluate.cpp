@@ -190,13 +190,17 @@ void slider(const Slider& c, const Eigen::Ref<const Vec>& q, ModelData& d, unsig
 }
 
 // ---------------------------------------------------------------- outputs
-void point_output(const Point& p, int row, const Eigen::Ref<const Vec>& q, ModelData& d) {
-  const Local<3> L({p.x, p.y, p.theta}, q, q, q);
+void point_output(const Point& p, int row, const Eigen::Ref<const Vec>& q, const Eigen::Ref<const Vec>& v,
+                  ModelData& d) {
+  const Local<3> L({p.x, p.y, p.theta}, q, v, q);
   const Vec2 Rc = rotation(L.q[2]) * p.offset;
   d.y.segment<2>(row) = L.q.head<2>() + Rc;
   LMat<2, 3> Dl;
   Dl << Mat2::Identity(), perp(Rc);
   L.add_rows<2>(d.D, row, Dl);
+  LMat<2, 3> dDv = LMat<2, 3>::Zero();  // D v = ṗ + S R c θ̇, so only θ enters: ∂/∂θ = S S R c θ̇ = −R c θ̇
+  dDv.col(2) = -Rc * L.v[2];
+  L.add_rows<2>(d.dDv_dq, row, dDv);
 }
 
 }  // namespace
@@ -223,6 +227,7 @@ void evaluate(const Model& model, ModelData& d, const Eigen::Ref<const Vec>& q,
   if (req & kOutputs) {
     d.y.setZero();
     d.D.setZero();
+    d.dDv_dq.setZero();  // coordinate and linear outputs have a constant D
   }
 
   for (const auto& e : md.rigid_bodies) rigid_body(e, md.gravity, q, v, a, d, req);
@@ -238,7 +243,7 @@ void evaluate(const Model& model, ModelData& d, const Eigen::Ref<const Vec>& q,
       d.y[o.row] = o.c.is_free() ? q[o.c.index] : o.c.value;
       if (o.c.is_free()) d.D(o.row, o.c.index) = 1.0;
     }
-    for (const auto& o : md.point_outputs) point_output(o.p, o.row, q, d);
+    for (const auto& o : md.point_outputs) point_output(o.p, o.row, q, v, d);
     for (const auto& o : md.linear_outputs)
       for (std::size_t i = 0; i < o.index.size(); ++i) {
         d.y[o.row] += o.weight[i] * q[o.index[i]];

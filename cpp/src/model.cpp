@@ -198,6 +198,7 @@ ModelData::ModelData(const Model& model) {
   dHv_dq = Mat::Zero(m, r);
   y = Vec::Zero(ny);
   D = Mat::Zero(ny, r);
+  dDv_dq = Mat::Zero(ny, r);
 }
 
 }  // namespace umdms

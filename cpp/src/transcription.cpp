@@ -6,12 +6,13 @@
 namespace umdms {
 
 TranscriptionNLP::TranscriptionNLP(std::shared_ptr<const Model> model, int K, double t0, double tf, double rho_inf,
-                                   const Mat& y_d, std::vector<ObjectiveTerm> objective)
+                                   const Mat& y_d, std::vector<ObjectiveTerm> objective, const Vec& ydot_d0)
     : model_(std::move(model)),
       K_(K),
       t0_(t0),
       p_(rho_inf),
       y_d_(y_d),
+      ydot_d0_(ydot_d0),
       objective_(std::move(objective)),
       r_(model_->nq()),
       m_(model_->n_constraints()),
@@ -23,11 +24,13 @@ TranscriptionNLP::TranscriptionNLP(std::shared_ptr<const Model> model, int K, do
   if (K < 1) throw std::invalid_argument("the number of steps must be >= 1");
   if (!(tf > t0)) throw std::invalid_argument("t0 must be < tf");
   if (y_d_.rows() != K + 1 || y_d_.cols() != ny_) throw std::invalid_argument("y_d must have shape (K + 1, n_outputs)");
+  if (ydot_d0_.size() != 0 && ydot_d0_.size() != ny_)
+    throw std::invalid_argument("ydot_d0 must have length n_outputs (or be empty)");
   for (const auto& t : objective_)
     if (t.a.size() != 2 * r_ + s_ || t.b.size() != K + 1)
       throw std::invalid_argument("objective term: a must have length 2r + s and b length K + 1");
   h_ = (tf - t0) / K;
-  n_c_ = 3 * m_ + 2 * r_ + ny_ + K * (4 * r_ + m_ + ny_);
+  n_c_ = 3 * m_ + 2 * r_ + ny_ + ydot_d0_.size() + K * (4 * r_ + m_ + ny_);
   find_patterns();
   build_structure();
 }
@@ -35,7 +38,7 @@ TranscriptionNLP::TranscriptionNLP(std::shared_ptr<const Model> model, int K, do
 void TranscriptionNLP::find_patterns() {
   std::mt19937 gen(12345);
   std::normal_distribution<double> nd;
-  Mat aM = Mat::Zero(r_, r_), aK = aM, aC = aM, aB = Mat::Zero(m_, r_), aD = Mat::Zero(ny_, r_), aV = aB, aH = aB;
+  Mat aM = Mat::Zero(r_, r_), aK = aM, aC = aM, aB = Mat::Zero(m_, r_), aD = Mat::Zero(ny_, r_), aDv = aD, aV = aB, aH = aB;
   for (int trial = 0; trial < 3; ++trial) {
     Vec q(r_), v(r_), a(r_), l(m_);
     for (auto* x : {&q, &v, &a}) for (Index i = 0; i < r_; ++i) (*x)[i] = nd(gen);
@@ -46,6 +49,7 @@ void TranscriptionNLP::find_patterns() {
     aC += data_.Ct.cwiseAbs();
     aB += data_.B.cwiseAbs();
     aD += data_.D.cwiseAbs();
+    aDv += data_.dDv_dq.cwiseAbs();
     aV += data_.dBv_dq.cwiseAbs();
     aH += data_.dHv_dq.cwiseAbs() + data_.dBv_dq.cwiseAbs();
   }
@@ -59,6 +63,7 @@ void TranscriptionNLP::find_patterns() {
   pattern(aC, Ct_);
   pattern(aB, B_);
   pattern(aD, D_);
+  pattern(aDv, dDv_);
   pattern(aV, dBv_);
   pattern(aH, acc_q_);
   pattern(model_->input_matrix(), A_);
@@ -133,8 +138,14 @@ void TranscriptionNLP::evaluate(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> 
     const Index ry = ra + r_;
     c.segment(ry, ny_) = data_.y - y_d_.row(0).transpose();
     block(D_, ry, oq, data_.D, 1.0, false);
+    if (ydot_d0_.size() != 0) {
+      const Index ryd = ry + ny_;
+      c.segment(ryd, ny_) = data_.D * v0 - ydot_d0_;
+      block(dDv_, ryd, oq, data_.dDv_dq, 1.0, false);
+      block(D_, ryd, ov, data_.D, 1.0, false);
+    }
   }
-  const Index n0 = 3 * m_ + 2 * r_ + ny_;
+  const Index n0 = 3 * m_ + 2 * r_ + ny_ + ydot_d0_.size();
   for (int n = 1; n <= K_; ++n) {
     const Index R = n0 + (n - 1) * (4 * r_ + m_ + ny_), cn = n * nz_, cp = (n - 1) * nz_;
     c.segment(R, r_) = z(n, oq, r_) - z(n - 1, oq, r_) - h_ * z(n - 1, ov, r_) -

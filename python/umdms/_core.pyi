@@ -81,6 +81,7 @@ class ModelData:
     dHv_dq: F64
     y: F64
     D: F64
+    dDv_dq: F64
 
 def evaluate(model: Model, data: ModelData, q: ArrayLike, v: ArrayLike, a: ArrayLike, lam: ArrayLike,
              t: float, request: int) -> None: ...
@@ -189,7 +190,7 @@ class ShootingNLP:
 
 class TranscriptionNLP:
     def __init__(self, model: Model, K: int, t0: float, tf: float, rho_inf: float, y_d: ArrayLike,
-                 objective: list) -> None: ...
+                 objective: list, ydot_d0: ArrayLike | None = None) -> None: ...
     n_variables: int
     n_constraints: int
     n_nonzeros: int

@@ -350,7 +350,7 @@ class ModelBuilder:
 class Evaluation:
     """Result of :meth:`Model.evaluate` (copies; ``None`` where not requested).
 
-    Shapes: M, Kt, Ct (r, r); g (r,); Phi (m,); B, dBv_dq, dHv_dq (m, r); y (n_y,); D (n_y, r); A (r, s).
+    Shapes: M, Kt, Ct (r, r); g (r,); Phi (m,); B, dBv_dq, dHv_dq (m, r); y (n_y,); D, dDv_dq (n_y, r); A (r, s).
     """
 
     M: np.ndarray | None = None
@@ -363,12 +363,13 @@ class Evaluation:
     dHv_dq: np.ndarray | None = None
     y: np.ndarray | None = None
     D: np.ndarray | None = None
+    dDv_dq: np.ndarray | None = None
     A: np.ndarray | None = None
 
 
 _REQUEST = {"M": _core.MASS, "g": _core.FORCES, "Kt": _core.TANGENT, "Ct": _core.TANGENT,
             "Phi": _core.CONSTRAINTS, "B": _core.CONSTRAINTS, "dBv_dq": _core.CONSTRAINT_RATE, "dHv_dq": _core.CONSTRAINT_RATE,
-            "y": _core.OUTPUTS, "D": _core.OUTPUTS, "A": 0}
+            "y": _core.OUTPUTS, "D": _core.OUTPUTS, "dDv_dq": _core.OUTPUTS, "A": 0}
 
 
 class Model:
@@ -421,12 +422,12 @@ class Model:
         return _core.ModelData(self.core)
 
     def evaluate(self, q: Any, v: Any = None, a: Any = None, lam: Any = None, t: float = 0.0,
-                 what: Sequence[str] = ("M", "g", "Kt", "Ct", "Phi", "B", "dBv_dq", "dHv_dq", "y", "D", "A")
+                 what: Sequence[str] = ("M", "g", "Kt", "Ct", "Phi", "B", "dBv_dq", "dHv_dq", "y", "D", "dDv_dq", "A")
                  ) -> Evaluation:
         """Evaluate the requested quantities at (q, v = q̇, a = q̈, λ, t); omitted v, a, λ are zero.
 
         ``Kt`` = ∂(M a + g + Bᵀλ)/∂q, ``Ct`` = ∂g/∂v, ``dBv_dq`` = ∂(B v)/∂q,
-        ``dHv_dq`` = ∂[(∂(B v)/∂q) v]/∂q. Returns copies.
+        ``dHv_dq`` = ∂[(∂(B v)/∂q) v]/∂q, ``dDv_dq`` = ∂(D v)/∂q. Returns copies.
         """
         r, m = self.nq, self.n_constraints
         q = as_vector(q, r, "q")

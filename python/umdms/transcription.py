@@ -49,7 +49,9 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
 
     Compare with :func:`umdms.solve_dms` on the same time grid: DT with N steps against DMS with N/M
     intervals of M steps. Returns a :class:`Solution` (method "dt") whose node and dense arrays are the
-    step values; a failed solve has ``success = False`` and Ipopt's message. ``line_search`` as for
+    step values; a failed solve has ``success = False`` and Ipopt's message. Besides y(t_n) = y_d(t_n) at
+    every step, the output rate at t0 is ẏ_d(t0), the one output condition that no step implies (without
+    it the start's output velocity is free and the first inputs spike to absorb it). ``line_search`` as for
     :func:`umdms.solve_dms`. Besides ``tol``, the solve also ends at Ipopt's acceptable level of
     :func:`dt_termination` (constraints still within tol; ``status`` 1, counted as success).
     """
@@ -73,8 +75,9 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
     t_guess = time.perf_counter() - t_guess
     check_constraint_rank(model, rigid.q[0], "the initial guess")
 
-    Y = problem.trajectory(t)
-    nlp = _core.TranscriptionNLP(model.core, N, problem.t0, problem.tf, rho, Y, problem.objective_terms(N, rigid.q))
+    Y, Yd, _ = problem.trajectory.evaluate(t)
+    nlp = _core.TranscriptionNLP(model.core, N, problem.t0, problem.tf, rho, Y, problem.objective_terms(N, rigid.q),
+                                 Yd[0])
     nz = nlp.step_size
     banner = (f"umdms DT: N = {N} steps, h = {h:.4g} s, rho_inf = {rho}, {nlp.n_variables} variables, "
               f"{nlp.n_constraints} constraints, {nlp.n_nonzeros} Jacobian entries")

@@ -149,7 +149,7 @@ enum Request : unsigned {
   kTangent = 1u << 2,          // K_t = ∂(M q̈ + g + Bᵀλ)/∂q and C_t = ∂g/∂q̇
   kConstraints = 1u << 3,      // Φ and B = ∂Φ/∂q
   kConstraintRate = 1u << 4,   // ∂(B q̇)/∂q and ∂[(∂(B q̇)/∂q) q̇]/∂q
-  kOutputs = 1u << 5,          // y and D = ∂y/∂q
+  kOutputs = 1u << 5,          // y, D = ∂y/∂q and ∂(D q̇)/∂q
   kAll = 0x3fu,
 };
 
@@ -166,6 +166,7 @@ struct ModelData {
   Mat dHv_dq;   // m × r, ∂H/∂q with H(q, v) = (∂(B v)/∂q) v (needed to differentiate the start solve)
   Vec y;        // n_y
   Mat D;        // n_y × r
+  Mat dDv_dq;   // n_y × r, ∂(D v)/∂q (for the output rate ẏ = D v)
 };
 
 // Fill the requested quantities of `data` at (q, v = q̇, a = q̈, λ, t).

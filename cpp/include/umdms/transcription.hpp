@@ -4,12 +4,16 @@
 // K steps of h = (tf − t0)/K. Variables per step n = 0 … K, in this order:
 //     z_n = (q_n, v_n, v̇_n, a_n, λ_n, u_n)            4r + m + s values
 // Constraints, step by step:
-//   n = 0:  Φ(q0) (m), B v0 (m), B v̇0 + (∂(B v)/∂q) v0 (m), r0 (r), a0 − v̇0 (r), y(q0) − y_d(t0) (n_y)
+//   n = 0:  Φ(q0) (m), B v0 (m), B v̇0 + (∂(B v)/∂q) v0 (m), r0 (r), a0 − v̇0 (r), y(q0) − y_d(t0) (n_y),
+//           and, when ẏ_d(t0) is given, D(q0) v0 − ẏ_d(t0) (n_y)
 //   n ≥ 1:  q_n − q_{n−1} − h v_{n−1} − h²(½ − β) a_{n−1} − h²β a_n           (r)   (24)
 //           v_n − v_{n−1} − h(1 − γ) a_{n−1} − hγ a_n                          (r)   (23)
 //           (1 − α_m) a_n + α_m a_{n−1} − (1 − α_f) v̇_n − α_f v̇_{n−1}          (r)   (25)
 //           r_n = M v̇ + g + Bᵀλ − A u                                          (r)   (1)
 //           Φ(q_n) (m), y(q_n) − y_d(t_n) (n_y)                                        (2, 3)
+// The output rate at t0 is the one output condition that no later step implies: without it the start's
+// output velocity is free, and DT found optima whose output left the rest position at 8 mm/s with
+// input spikes over the first three steps to absorb it (benchmark, 360 steps, ρ∞ = 0).
 // The dynamic rows are forces, unscaled: with the integrator's factor βh² the rows differ by 1e5 in
 // scale and MUMPS (run without scaling, see umdms.shooting.DEFAULT_IPOPT_OPTIONS) needed 7 instead of
 // 5 iterations at 240 steps.
@@ -29,9 +33,10 @@ namespace umdms {
 
 class TranscriptionNLP {
  public:
-  // y_d: (K + 1) × n_y; objective terms with b of length K + 1.
+  // y_d: (K + 1) × n_y; objective terms with b of length K + 1; ydot_d0: ẏ_d(t0) (n_y) for the output
+  // rate condition at t0, or empty for none (the stable inversion adds its own boundary rows).
   TranscriptionNLP(std::shared_ptr<const Model> model, int K, double t0, double tf, double rho_inf, const Mat& y_d,
-                   std::vector<ObjectiveTerm> objective);
+                   std::vector<ObjectiveTerm> objective, const Vec& ydot_d0 = Vec());
 
   Index n_variables() const { return nz_ * (K_ + 1); }
   Index n_constraints() const { return n_c_; }
@@ -59,9 +64,10 @@ class TranscriptionNLP {
   double dyn_scale_ = 1.0;  // factor of the dynamic rows (see the header comment)
   GeneralizedAlpha p_;
   Mat y_d_;
+  Vec ydot_d0_;  // empty: no output rate condition at t0
   std::vector<ObjectiveTerm> objective_;
   Index r_, m_, s_, ny_, nz_, n_c_;
-  Block M_, Kt_, Ct_, B_, D_, A_, dBv_, acc_q_;  // patterns
+  Block M_, Kt_, Ct_, B_, D_, A_, dBv_, acc_q_, dDv_;  // patterns
   std::vector<int> rows_, cols_;
   ModelData data_, data2_;
   std::mutex busy_;
