@@ -30,7 +30,10 @@ def check_tangents(model: umdms.Model, q, v, a, lam) -> dict[str, float]:
 
     errors = {
         "Kt": rel_error(ev.Kt, central_jacobian(residual, q)),
-        "Ct": rel_error(ev.Ct, central_jacobian(lambda vv: model.evaluate(q, vv, what="g").g, v)),
+        # g is at most quadratic in v (centripetal terms, dampers), so a central difference has no
+        # truncation error in v and a large step only cuts the round-off of g's O(10) gravity part,
+        # which at 1e-6 swamped a C_t of 5e-4 (hypothesis seed 12593: θ̇ = 3e-4).
+        "Ct": rel_error(ev.Ct, central_jacobian(lambda vv: model.evaluate(q, vv, what="g").g, v, eps=1e-2)),
         "B": rel_error(ev.B, central_jacobian(lambda qq: model.evaluate(qq, what="Phi").Phi, q)),
         "dBv_dq": rel_error(ev.dBv_dq, central_jacobian(lambda qq: model.evaluate(qq, what="B").B @ v, q)),
         "dHv_dq": rel_error(ev.dHv_dq, central_jacobian(lambda qq: model.evaluate(qq, v, what="dBv_dq").dBv_dq @ v, q)),
