@@ -103,6 +103,25 @@ def test_parallel_evaluation_equals_serial():
     assert np.array_equal(again["jac"], b["jac"])
 
 
+def test_dense_reuses_the_last_evaluation_with_the_same_numbers_as_a_fresh_replay():
+    """dense(x) right after evaluate(x) takes the steps that evaluation integrated: bit for bit what a
+    fresh integration gives, with and without sensitivities before it; at any other x it integrates."""
+    nlp, x0 = small_nlp()
+    x1 = x0 + 1e-3 * np.random.default_rng(3).standard_normal(x0.size)
+    fresh = {}
+    for x, name in ((x0, "x0"), (x1, "x1")):
+        other, _ = small_nlp()
+        fresh[name] = other.dense(x)
+    for with_jacobian in (True, False):
+        assert nlp.evaluate(x0, with_jacobian)["ok"]
+        reused = nlp.dense(x0)
+        elsewhere = nlp.dense(x1)
+        for key in ("q", "v", "vdot", "lam"):
+            assert np.array_equal(reused[key], fresh["x0"][key]), key
+            assert np.array_equal(elsewhere[key], fresh["x1"][key]), key
+        assert not np.array_equal(reused["q"], elsewhere["q"])
+
+
 def test_one_and_two_threads_give_the_same_iterates_and_solution(solution):
     serial = umdms.solve_dms(PROBLEM, N=80, M=5, threads=1, progress=False)
     assert serial.iterations == solution.iterations

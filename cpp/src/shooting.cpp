@@ -41,6 +41,8 @@ ShootingNLP::ShootingNLP(std::shared_ptr<const Model> model, const ShootingSetti
   v_end_.assign(set_.N, Vec::Zero(r_));
   jac_.assign(set_.N, Mat::Zero(2 * r_, 2 * r_ + 2 * s_));
   reports_.resize(set_.N);
+  steps_.reserve(set_.N);
+  for (int k = 0; k < set_.N; ++k) steps_.emplace_back(*model_, set_.M);
   build_structure();
 }
 
@@ -100,9 +102,11 @@ ShootingReport ShootingNLP::evaluate(const Eigen::Ref<const Vec>& x, Eigen::Ref<
 #ifdef _OPENMP
   omp_set_schedule(set_.dynamic_schedule ? omp_sched_dynamic : omp_sched_static, set_.dynamic_schedule ? 1 : 0);
 #endif
-  ShootingReport rep = integrate_all(x, with_jacobian, nullptr);
+  steps_x_.resize(0);
+  ShootingReport rep = integrate_all(x, with_jacobian, &steps_);
   f = objective(x, grad);
   if (!rep.ok) return rep;
+  steps_x_ = x;
 
   const Vec zr = Vec::Zero(r_), zm = Vec::Zero(m_);
   const Index nn = ny_ * r_ + 2 * r_ * n_x_ + 2 * r_ + 2 * r_ * s_;  // Jacobian entries per node k < N
@@ -159,13 +163,20 @@ double ShootingNLP::objective(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> gr
 ShootingReport ShootingNLP::dense(const Eigen::Ref<const Vec>& x, Trajectory& traj) {
   std::lock_guard<std::mutex> lock(busy_);
   const int N = set_.N, M = set_.M;
-  std::vector<Trajectory> steps;
-  steps.reserve(N);
-  for (int k = 0; k < N; ++k) steps.emplace_back(*model_, M);
+  ShootingReport rep;
+  if (steps_x_.size() == x.size() && steps_x_ == x) {
+    rep.ok = true;
+    rep.integration = reports_[0];
+    for (int k = 0; k < N; ++k) rep.newton_iterations += reports_[k].newton_iterations;
+  } else {
+    steps_x_.resize(0);
 #ifdef _OPENMP
-  omp_set_schedule(omp_sched_dynamic, 1);
+    omp_set_schedule(omp_sched_dynamic, 1);
 #endif
-  ShootingReport rep = integrate_all(x, false, &steps);
+    rep = integrate_all(x, false, &steps_);
+    if (rep.ok) steps_x_ = x;
+  }
+  const std::vector<Trajectory>& steps = steps_;
   traj = Trajectory(*model_, N * M);
   for (int k = 0; k < N; ++k) {
     const int cols = (k == N - 1) ? M + 1 : M;  // interior joins take the next node's value

@@ -75,6 +75,8 @@ class ShootingNLP {
   // Every step of every interval from the node values of x: traj gets N·M + 1 columns. At an interior
   // join the column holds the next node's value (the start of the next interval), not the integrated end
   // state of the previous one; the two differ by the continuity defect, zero at a converged solution.
+  // At the x of the last successful evaluate() the steps it integrated are reused (the same numbers:
+  // the sensitivities do not touch the state), so the NLP solver's final evaluation pays for the replay.
   ShootingReport dense(const Eigen::Ref<const Vec>& x, Trajectory& traj);
 
  private:
@@ -94,6 +96,8 @@ class ShootingNLP {
   std::vector<Vec> q_end_, v_end_;
   std::vector<Mat> jac_;
   std::vector<IntegrationReport> reports_;
+  std::vector<Trajectory> steps_;  // every step of each interval at steps_x_
+  Vec steps_x_;                    // the x steps_ belong to; empty when none
   ModelData data_;  // for c_kin and the last node's c_tr
   std::mutex busy_;
 };
