@@ -13,16 +13,28 @@ EqualityKKT::EqualityKKT(Index m, Index n, const std::vector<int>& rows, const s
   if (threads < 1) throw std::invalid_argument("threads must be >= 1");
   if (rows.size() != cols.size()) throw std::invalid_argument("rows and cols must have the same length");
   std::vector<Index> rmax(n, -1), reach(m, -1);
-  std::vector<std::vector<int>> of_row(m);
+  // The triplets by row, as one array with row offsets (a counting sort; a vector per row spent most
+  // of the constructor in its reallocations).
+  std::vector<Index> row_start(static_cast<std::size_t>(m) + 1, 0);
   for (std::size_t k = 0; k < rows.size(); ++k) {
     if (rows[k] < 0 || rows[k] >= m || cols[k] < 0 || cols[k] >= n)
       throw std::invalid_argument("a Jacobian triplet lies outside the m x n matrix");
     rmax[cols[k]] = std::max<Index>(rmax[cols[k]], rows[k]);
-    of_row[rows[k]].push_back(static_cast<int>(k));
+    ++row_start[rows[k] + 1];
   }
+  for (Index i = 0; i < m; ++i) row_start[i + 1] += row_start[i];
+  std::vector<int> by_row(rows.size());
+  {
+    std::vector<Index> next(row_start.begin(), row_start.end() - 1);
+    for (std::size_t k = 0; k < rows.size(); ++k) by_row[next[rows[k]]++] = static_cast<int>(k);
+  }
+  auto of_row = [&](Index i) {  // the triplet indices of row i
+    return std::pair<const int*, const int*>(by_row.data() + row_start[i], by_row.data() + row_start[i + 1]);
+  };
   for (Index i = 0; i < m; ++i) {
-    if (of_row[i].empty()) throw std::invalid_argument("the Jacobian has a row without entries (rank-deficient)");
-    for (int k : of_row[i]) reach[i] = std::max(reach[i], rmax[cols[k]]);
+    const auto [b, e] = of_row(i);
+    if (b == e) throw std::invalid_argument("the Jacobian has a row without entries (rank-deficient)");
+    for (const int* k = b; k != e; ++k) reach[i] = std::max(reach[i], rmax[cols[*k]]);
   }
   // Groups: the next one ends after the last row that couples with anything before it.
   std::vector<std::array<Index, 3>> entries;  // (column, local row, triplet) of one group
@@ -33,18 +45,21 @@ EqualityKKT::EqualityKKT(Index m, Index n, const std::vector<int>& rows, const s
     g.rows = end - begin;
     // The group's entries by column (a counting sort: rows stay in order within a column).
     Index c0 = n, c1 = -1;
-    for (Index i = begin; i < end; ++i)
-      for (int k : of_row[i]) {
-        c0 = std::min<Index>(c0, cols[k]);
-        c1 = std::max<Index>(c1, cols[k]);
-      }
+    const int* first = by_row.data() + row_start[begin];
+    const int* last = by_row.data() + row_start[end];
+    for (const int* k = first; k != last; ++k) {
+      c0 = std::min<Index>(c0, cols[*k]);
+      c1 = std::max<Index>(c1, cols[*k]);
+    }
     std::vector<Index> start(static_cast<std::size_t>(c1 - c0 + 2), 0);
-    for (Index i = begin; i < end; ++i)
-      for (int k : of_row[i]) ++start[cols[k] - c0 + 1];
+    for (const int* k = first; k != last; ++k) ++start[cols[*k] - c0 + 1];
     for (std::size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
     entries.resize(static_cast<std::size_t>(start.back()));
-    for (Index i = begin; i < end; ++i)
-      for (int k : of_row[i]) entries[start[cols[k] - c0]++] = {cols[k], i - begin, k};
+    g.to_dense.reserve(entries.size());
+    for (Index i = begin; i < end; ++i) {
+      const auto [b, e] = of_row(i);
+      for (const int* k = b; k != e; ++k) entries[start[cols[*k] - c0]++] = {cols[*k], i - begin, *k};
+    }
     for (std::size_t a = 0; a < entries.size();) {  // one column at a time
       std::size_t b = a;
       bool several_rows = false;
