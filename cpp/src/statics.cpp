@@ -234,7 +234,9 @@ RigidMotion rigid_motion(const Model& model, ModelData& d, const Eigen::Ref<cons
     out.v.row(k) = rate.q_dot.transpose();
     out.u.row(k) = eq.u.transpose();
     out.lambda.row(k) = eq.lambda.transpose();
-    guess = eq.q;
+    // The next node starts from the first-order Taylor step along the equilibrium motion: its error is
+    // O(Δt²) instead of O(Δt), a Newton iteration less at most nodes.
+    if (k + 1 < K) guess = eq.q + (t[k + 1] - t[k]) * rate.q_dot;
   }
   out.ok = true;
   return out;
