@@ -81,6 +81,11 @@ ShootingReport ShootingNLP::integrate_all(const Eigen::Ref<const Vec>& x, bool w
                                     q_end_[k], v_end_[k], with_jacobian ? &jac_[k] : nullptr,
                                     steps ? &(*steps)[k] : nullptr);
   }
+  return summary();
+}
+
+ShootingReport ShootingNLP::summary() const {
+  const int N = set_.N;
   ShootingReport rep;
   for (int k = 0; k < N; ++k) {
     rep.newton_iterations += reports_[k].newton_iterations;
@@ -165,9 +170,7 @@ ShootingReport ShootingNLP::dense(const Eigen::Ref<const Vec>& x, Trajectory& tr
   const int N = set_.N, M = set_.M;
   ShootingReport rep;
   if (steps_x_.size() == x.size() && steps_x_ == x) {
-    rep.ok = true;
-    rep.integration = reports_[0];
-    for (int k = 0; k < N; ++k) rep.newton_iterations += reports_[k].newton_iterations;
+    rep = summary();  // of that evaluation, which succeeded
   } else {
     steps_x_.resize(0);
 #ifdef _OPENMP

@@ -81,6 +81,7 @@ class ShootingNLP {
 
  private:
   ShootingReport integrate_all(const Eigen::Ref<const Vec>& x, bool with_jacobian, std::vector<Trajectory>* steps);
+  ShootingReport summary() const;  // of reports_, the last integrate_all's per-interval reports
   void build_structure();
 
   std::shared_ptr<const Model> model_;
