@@ -63,12 +63,10 @@ def boundary_rows(model: Any, q_e: np.ndarray, stable: bool) -> tuple[np.ndarray
     return Cq, Cv, Cq @ q_e
 
 
-def _output_rows(model: Any, q0, v0, vd0, yd0, ydd0):
-    """(D v0 − ẏ_d, D v̇0 + (∂(D v)/∂q) v0 − ÿ_d) at t0, the second term by a central difference along v0."""
-    D = model.evaluate(q0, what=("D",)).D
-    eps = 1e-6 * max(1.0, float(np.max(np.abs(v0))))
-    dD = (model.evaluate(q0 + eps * v0, what=("D",)).D - model.evaluate(q0 - eps * v0, what=("D",)).D) / (2 * eps)
-    return np.concatenate([D @ v0 - yd0, D @ vd0 + dD @ v0 - ydd0])
+def _output_acceleration_row(model: Any, q0, v0, vd0, ydd0):
+    """ÿ(t0) − ÿ_d(t0) = D v̇0 + (∂(D v)/∂q) v0 − ÿ_d; the rate row D v0 − ẏ_d is the transcription's own."""
+    ev = model.evaluate(q0, v0, what=("D", "dDv_dq"))
+    return ev.D @ vd0 + ev.dDv_dq @ v0 - ydd0
 
 
 def solve_stable_inversion(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8, tol: float = 1e-9,
@@ -90,14 +88,14 @@ def solve_stable_inversion(problem: InverseDynamicsProblem, N: int = 240, rho_in
     rigid = rigid_motion(problem, t)
     check_constraint_rank(model, rigid.q[0], "the initial guess")
     Y, Yd, Ydd = problem.trajectory.evaluate(t)
-    nlp = _core.TranscriptionNLP(model.core, N, problem.t0, problem.tf, rho, Y, [])
+    nlp = _core.TranscriptionNLP(model.core, N, problem.t0, problem.tf, rho, Y, [], Yd[0])  # with ẏ(t0)
     nz, n = nlp.step_size, nlp.n_variables
     bc0 = boundary_rows(model, rigid.q[0], stable=True)
     bcf = boundary_rows(model, rigid.q[-1], stable=False)
     n_bc = bc0[0].shape[0] + bcf[0].shape[0]
-    if nlp.n_constraints + 2 * s + n_bc != n:
+    if nlp.n_constraints + s + n_bc != n:
         raise ValueError(f"stable inversion: {bc0[0].shape[0]} stable poles at t0 and {bcf[0].shape[0]} unstable "
-                         f"at tf do not close the system ({nlp.n_variables - nlp.n_constraints - 2 * s} conditions "
+                         f"at tf do not close the system ({nlp.n_variables - nlp.n_constraints - s} conditions "
                          "needed); the zero dynamics must be hyperbolic at both ends")
     rows_dt, cols_dt = nlp.jacobian_structure()
     vdot = np.gradient(rigid.v, h, axis=0) if N > 1 else np.zeros_like(rigid.v)
@@ -107,7 +105,7 @@ def solve_stable_inversion(problem: InverseDynamicsProblem, N: int = 240, rho_in
 
     def residual(xx):
         out = nlp.evaluate(xx, True)
-        extra = _output_rows(model, xx[i_q0], xx[i_v0], xx[i_vd0], Yd[0], Ydd[0])
+        extra = _output_acceleration_row(model, xx[i_q0], xx[i_v0], xx[i_vd0], Ydd[0])
         b0 = bc0[0] @ xx[i_q0] + bc0[1] @ xx[i_v0] - bc0[2]
         bf = bcf[0] @ xx[K + np.arange(r)] + bcf[1] @ xx[K + r + np.arange(r)] - bcf[2]
         return np.concatenate([out["c"], extra, b0, bf]), out
@@ -129,22 +127,23 @@ def solve_stable_inversion(problem: InverseDynamicsProblem, N: int = 240, rho_in
             break
         if it == max_iter:
             break
-        # Jacobian: DT triplets, then the 2s output rows (central differences over q0, v0, v̇0), then BCs.
+        # Jacobian: DT triplets (the output rate row at t0 among them), then the s output acceleration
+        # rows (central differences over q0, v0, v̇0), then BCs.
         cols_x = np.concatenate([i_q0, i_v0, i_vd0])
-        E = np.zeros((2 * s, cols_x.size))
+        E = np.zeros((s, cols_x.size))
         for j, c in enumerate(cols_x):
             d = 1e-7 * max(1.0, abs(x[c]))
             xp, xm = x[[i_q0, i_v0, i_vd0]].copy(), x[[i_q0, i_v0, i_vd0]].copy()
             xp.flat[j] += d
             xm.flat[j] -= d
-            E[:, j] = (_output_rows(model, *xp, Yd[0], Ydd[0]) - _output_rows(model, *xm, Yd[0], Ydd[0])) / (2 * d)
+            E[:, j] = (_output_acceleration_row(model, *xp, Ydd[0]) - _output_acceleration_row(model, *xm, Ydd[0])) / (2 * d)
         m_dt = nlp.n_constraints
         er, ec = np.nonzero(E)
         B0 = np.hstack([bc0[0], bc0[1]])
         Bf = np.hstack([bcf[0], bcf[1]])
         b0r, b0c = np.nonzero(np.ones_like(B0))
         bfr, bfc = np.nonzero(np.ones_like(Bf))
-        rows = np.concatenate([rows_dt, m_dt + er, m_dt + 2 * s + b0r, m_dt + 2 * s + bc0[0].shape[0] + bfr])
+        rows = np.concatenate([rows_dt, m_dt + er, m_dt + s + b0r, m_dt + s + bc0[0].shape[0] + bfr])
         cols = np.concatenate([cols_dt, cols_x[ec], b0c, K + bfc])
         vals = np.concatenate([out["jac"], E[er, ec], B0[b0r, b0c], Bf[bfr, bfc]])
         try:

@@ -34,7 +34,7 @@ namespace umdms {
 class TranscriptionNLP {
  public:
   // y_d: (K + 1) × n_y; objective terms with b of length K + 1; ydot_d0: ẏ_d(t0) (n_y) for the output
-  // rate condition at t0, or empty for none (the stable inversion adds its own boundary rows).
+  // rate condition at t0, or empty for none.
   TranscriptionNLP(std::shared_ptr<const Model> model, int K, double t0, double tf, double rho_inf, const Mat& y_d,
                    std::vector<ObjectiveTerm> objective, const Vec& ydot_d0 = Vec());
 
