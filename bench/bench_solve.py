@@ -1,7 +1,8 @@
 """DMS solve of the benchmark: time, iterations and the split evaluation / NLP solver, 1 and 2 threads,
 for N = 40 … 1280 (M = 5), with Ipopt and with the SQP (same iterates, own KKT solve) and their
 ratio, plus the speed-up of one NLP evaluation (all intervals with sensitivities) on 2 threads
-against 1, timed in the same run. Medians of repeats. "used" names the solver that produced the
+against 1, the thread counts interleaved sample by sample (median of the per-round ratios). Medians of
+repeats. "used" names the solver that produced the
 result (the SQP hands over to Ipopt where its linear algebra fails).
 
 A last table checks "solve time at most linear in N": solve time per interval for --scaling-N with
@@ -26,19 +27,26 @@ from umdms.examples import cart_three_arms_problem
 from umdms.shooting import rigid_motion
 
 
-def eval_time(problem, N, M, threads, repeats):
+def eval_times(problem, N, M, threads, repeats):
+    """Median time of one evaluation (all intervals with sensitivities) per thread count, the thread
+    counts interleaved sample by sample so that the shared machine's slow and fast phases fall on each
+    alike, and the median over rounds of the per-round speed-up against the first thread count."""
     t = np.linspace(problem.t0, problem.tf, N + 1)
     rigid = rigid_motion(problem, t)
-    nlp = _core.ShootingNLP(problem.model.core, N, M, problem.t0, problem.tf, 0.8, 1e-10, 25, threads, True,
-                            problem.trajectory(t), problem.objective_terms(N, rigid.q))
     x = np.hstack([rigid.q, rigid.v, rigid.u]).ravel()
-    nlp.evaluate(x, True)
-    samples = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
+    nlps = {th: _core.ShootingNLP(problem.model.core, N, M, problem.t0, problem.tf, 0.8, 1e-10, 25, th, True,
+                                  problem.trajectory(t), problem.objective_terms(N, rigid.q)) for th in threads}
+    for nlp in nlps.values():
         nlp.evaluate(x, True)
-        samples.append(time.perf_counter() - t0)
-    return statistics.median(samples)
+    samples = {th: [] for th in threads}
+    for _ in range(repeats):
+        for th, nlp in nlps.items():
+            t0 = time.perf_counter()
+            nlp.evaluate(x, True)
+            samples[th].append(time.perf_counter() - t0)
+    base = samples[threads[0]]
+    speedup = {th: statistics.median(b / s for b, s in zip(base, samples[th])) for th in threads}
+    return {th: statistics.median(v) for th, v in samples.items()}, speedup
 
 
 def interleaved_scaling(problem, Ns, M, threads, rounds) -> None:
@@ -69,7 +77,8 @@ def main() -> None:
     problem = cart_three_arms_problem()
     umdms.solve_dms(problem, N=20, M=args.M, threads=1, progress=False)  # warm up imports and caches
 
-    print(f"DMS, cart_three_arms, M = {args.M}, rho_inf = 0.8, tol = 1e-6; medians of {args.repeats} solves")
+    print(f"DMS, cart_three_arms, M = {args.M}, rho_inf = 0.8, tol = 1e-6; medians of {args.repeats} solves; "
+          f"core build {umdms.core_build}")
     print(f"{'N':>5s} {'line search':>11s} {'solver':>6s} {'used':>6s} {'thr':>4s} {'solve [s]':>10s} {'iter':>5s} "
           f"{'evals':>6s} {'eval [s]':>9s} {'NLP solver+py [s]':>18s} {'guess [s]':>10s} {'1 eval [ms]':>12s}")
     for N in args.N:
@@ -82,8 +91,8 @@ def main() -> None:
             runs = [umdms.solve_dms(problem, N=N, M=args.M, threads=th, progress=False, line_search=ls,
                                     nlp_solver=solver) for _ in range(reps)]
             med = lambda key: statistics.median(r.timings[key] for r in runs)
-            if th not in evals:
-                evals[th] = eval_time(problem, N, args.M, th, 3 * args.repeats)
+            if not evals:
+                evals, speedups = eval_times(problem, N, args.M, args.threads, 3 * args.repeats)
             r0 = runs[0]
             totals[ls, solver, th] = med("total")
             print(f"{N:5d} {ls:>11s} {solver:>6s} {r0.settings['nlp_solver']:>6s} {th:4d} {med('total'):10.3f} "
@@ -92,11 +101,10 @@ def main() -> None:
         for (ls, solver, th), t_sqp in totals.items():
             if solver == "sqp" and (ls, "ipopt", th) in totals:
                 print(f"      {ls}, {th} thread(s): Ipopt / SQP solve time {totals[ls, 'ipopt', th] / t_sqp:.2f}")
-        if 1 in evals:
-            for th in args.threads:
-                if th != 1:
-                    print(f"      evaluation speed-up on {th} threads: {evals[1] / evals[th]:.2f} "
-                          f"(efficiency {evals[1] / evals[th] / th:.0%})")
+        if args.threads[0] == 1:
+            for th in args.threads[1:]:
+                print(f"      evaluation speed-up on {th} threads: {speedups[th]:.2f} "
+                      f"(efficiency {speedups[th] / th:.0%}; median of {3 * args.repeats} interleaved rounds)")
     if args.scaling_N:
         interleaved_scaling(problem, sorted(args.scaling_N), args.M, max(args.threads), args.rounds)
 
