@@ -182,7 +182,7 @@ def main() -> None:
     print(f"relative CasADi model vs umdms absolute-coordinate model, 0.3 s from the same state: "
           f"max |Δq_rel| = {d[0]:.1e} (h = 1e-4), {d[1]:.1e} (h = 5e-5): ratio {d[0] / d[1]:.1f}")
     print(f"cart_three_arms, M = {args.M}, tol = 1e-6, {args.threads} threads, medians of {args.repeats} solves; "
-          f"CasADi {ca.__version__}")
+          f"CasADi {ca.__version__}; umdms core build {umdms.core_build}")
     print(f"{'N':>5s} {'method':24s} {'solve [s]':>10s} {'iter':>5s} {'status':8s} {'dense err [m]':>13s} "
           f"{'umdms speed-up':>15s}")
     rows, slow = [], set()

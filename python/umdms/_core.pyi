@@ -1,9 +1,10 @@
-"""Type stubs for the C++ core (pybind11 module umdms._core)."""
+"""Type stubs for the C++ core (pybind11 module umdms._core, or umdms._core_x86_64_v3 in its place)."""
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 F64 = NDArray[np.float64]
 
+build: str  # "baseline" or "x86-64-v3": the instruction set the module was compiled for
 MASS: int
 FORCES: int
 TANGENT: int

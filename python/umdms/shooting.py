@@ -275,7 +275,7 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     nlp = _core.ShootingNLP(model.core, N, M, problem.t0, problem.tf, rho, newton_tol, newton_max_iter, threads,
                             True, Y_nodes, problem.objective_terms(N, rigid.q))
     banner = (f"umdms DMS: N = {N}, M = {M}, h = {nlp.step:.4g} s, rho_inf = {rho}, threads = {threads}, "
-              f"{nlp.n_variables} variables, {nlp.n_constraints} constraints")
+              f"{nlp.n_variables} variables, {nlp.n_constraints} constraints, core {_core.build}")
     run = run_nlp(nlp, x0, N + 1, nx, problem.internal, r, tol, max_iter, options, progress, banner,
                   line_search, "umdms DMS", nlp_solver, threads)
     x, message, driver = run.x, run.message, run.driver
@@ -307,7 +307,7 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
                              "initial_guess": "warm_start" if warm_start is not None else initial_guess,
                              "newton_tol": newton_tol, "line_search": line_search, "nlp_solver": run.nlp_solver,
                              "h": nlp.step, "t0": problem.t0, "tf": problem.tf, "initial_objective": float(f0),
-                             "solver_options": dict(run.settings)})
+                             "solver_options": dict(run.settings), "core_build": _core.build})
     if progress:
         print(f"umdms DMS: {'success' if success else 'FAILED'} ({message}) after {iterations} iterations, "
               f"{total:.3f} s", flush=True)

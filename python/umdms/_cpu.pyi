@@ -1,0 +1,3 @@
+"""Type stubs for umdms._cpu (built where the x86-64-v3 core is)."""
+
+def supports_x86_64_v3() -> bool: ...

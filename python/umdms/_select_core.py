@@ -1,0 +1,51 @@
+"""Which build of the C++ core this process runs.
+
+Eigen chooses its vector kernels when it is compiled, so the package carries the core twice where it
+can: ``umdms._core`` for any x86-64 (SSE2) or other CPU, and ``umdms._core_x86_64_v3`` compiled with
+AVX2 and FMA. :func:`load_core` imports the second where the CPU has those instructions and puts it in
+the place of ``umdms._core``, so the rest of the package imports ``_core`` and never knows. Only one of
+the two is ever imported: both register the same C++ types with pybind11.
+
+The environment variable ``UMDMS_CORE`` overrides the choice: ``auto`` (default), ``baseline`` or
+``x86-64-v3``.
+"""
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+from types import ModuleType
+
+__all__ = ["BUILDS", "load_core"]
+
+BUILDS = ("baseline", "x86-64-v3")
+_MODULES = {"baseline": "umdms._core", "x86-64-v3": "umdms._core_x86_64_v3"}
+
+
+def _x86_64_v3_available() -> tuple[bool, str]:
+    """(whether the x86-64-v3 build can run here, why not)."""
+    try:
+        cpu = importlib.import_module("umdms._cpu")
+    except ImportError:
+        return False, "this installation has no x86-64-v3 build (not x86-64, or the compiler lacks -march=x86-64-v3)"
+    if not cpu.supports_x86_64_v3():
+        return False, "this CPU lacks the x86-64-v3 instructions (AVX2, FMA, ...)"
+    return True, ""
+
+
+def load_core() -> ModuleType:
+    """Imports the core build for this CPU (or the one UMDMS_CORE names) as ``umdms._core``. Raises
+    ValueError for an unknown UMDMS_CORE and ImportError when the build it names cannot run here."""
+    choice = os.environ.get("UMDMS_CORE", "auto")
+    if choice not in ("auto",) + BUILDS:
+        raise ValueError(f"UMDMS_CORE must be one of {['auto', *BUILDS]}, got {choice!r}")
+    build = "baseline"
+    if choice != "baseline":
+        ok, why = _x86_64_v3_available()
+        if ok:
+            build = "x86-64-v3"
+        elif choice == "x86-64-v3":
+            raise ImportError(f"UMDMS_CORE=x86-64-v3: {why}")
+    core = importlib.import_module(_MODULES[build])
+    sys.modules["umdms._core"] = core
+    return core

@@ -1,0 +1,97 @@
+"""The two builds of the C++ core (baseline and x86-64-v3): which one runs, and that they agree."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import umdms
+
+# One NLP evaluation of the benchmark at the rigid-motion guess, written to the npz given as argv[1].
+EVALUATION = """
+import sys
+import numpy as np
+import umdms
+from umdms import _core
+from umdms.examples import cart_three_arms_problem
+from umdms.shooting import rigid_motion
+
+problem, N = cart_three_arms_problem(), 12
+t = np.linspace(problem.t0, problem.tf, N + 1)
+rigid = rigid_motion(problem, t)
+nlp = _core.ShootingNLP(problem.model.core, N, 5, problem.t0, problem.tf, 0.8, 1e-10, 25, 1, True,
+                        problem.trajectory(t), problem.objective_terms(N, rigid.q))
+x = np.hstack([rigid.q, rigid.v, rigid.u]).ravel()
+x = x + 1e-3 * np.sin(np.arange(x.size))  # off the guess: every interval iterates
+out = nlp.evaluate(x, True)
+assert out["ok"], out["message"]
+np.savez(sys.argv[1], build=umdms.core_build, c=out["c"], jac=out["jac"], f=out["f"], grad=out["grad"])
+"""
+
+
+def _run(tmp_path: Path, core: str | None, script: str, *args: str) -> subprocess.CompletedProcess:
+    env = dict(os.environ)
+    env.pop("UMDMS_CORE", None)
+    if core is not None:
+        env["UMDMS_CORE"] = core
+    path = tmp_path / "script.py"
+    path.write_text(script)
+    return subprocess.run([sys.executable, str(path), *args], env=env, capture_output=True, text=True, timeout=300)
+
+
+def _v3_runs_here() -> bool:
+    try:
+        from umdms import _cpu
+    except ImportError:
+        return False
+    return bool(_cpu.supports_x86_64_v3())
+
+
+def test_the_package_runs_the_build_the_cpu_supports():
+    assert umdms.core_build == umdms._core.build
+    assert sys.modules["umdms._core"] is umdms._core
+    requested = os.environ.get("UMDMS_CORE", "auto")
+    expected = "x86-64-v3" if requested != "baseline" and _v3_runs_here() else "baseline"
+    assert umdms.core_build == expected
+
+
+@pytest.mark.skipif(not _v3_runs_here(), reason="no x86-64-v3 build, or this CPU cannot run it")
+def test_both_builds_give_the_same_nlp_evaluation(tmp_path):
+    results = {}
+    for core in ("baseline", "x86-64-v3"):
+        proc = _run(tmp_path, core, EVALUATION, str(tmp_path / f"{core}.npz"))
+        assert proc.returncode == 0, proc.stderr
+        results[core] = np.load(tmp_path / f"{core}.npz")
+        assert str(results[core]["build"]) == core
+    a, b = results["baseline"], results["x86-64-v3"]
+    # Other rounding (FMA, wider vectors) only: ~1e-13 here; the bound is the Newton tolerance (1e-10),
+    # which two builds may meet in different iterations.
+    assert np.max(np.abs(a["c"] - b["c"])) <= 1e-10
+    assert np.max(np.abs(a["jac"] - b["jac"])) <= 1e-8 * np.max(np.abs(a["jac"]))
+    assert abs(float(a["f"]) - float(b["f"])) <= 1e-12 * abs(float(a["f"]))
+    assert np.max(np.abs(a["grad"] - b["grad"])) <= 1e-12 * np.max(np.abs(a["grad"]))
+    # and a repeated evaluation of one build is bit for bit the first
+    proc = _run(tmp_path, "x86-64-v3", EVALUATION, str(tmp_path / "again.npz"))
+    assert proc.returncode == 0, proc.stderr
+    assert np.array_equal(np.load(tmp_path / "again.npz")["jac"], b["jac"])
+
+
+def test_an_unknown_core_build_is_refused_by_name(tmp_path):
+    proc = _run(tmp_path, "avx9000", "import umdms\n")
+    assert proc.returncode != 0
+    assert "UMDMS_CORE must be one of" in proc.stderr and "'avx9000'" in proc.stderr
+
+
+def test_asking_for_a_build_that_cannot_run_here_says_why(tmp_path):
+    if _v3_runs_here():  # the converse: the baseline is always there and is what it says
+        proc = _run(tmp_path, "baseline", "import umdms\nprint(umdms.core_build)\n")
+        assert proc.returncode == 0, proc.stderr
+        assert proc.stdout.split()[-1] == "baseline"
+    else:
+        proc = _run(tmp_path, "x86-64-v3", "import umdms\n")
+        assert proc.returncode != 0
+        assert "UMDMS_CORE=x86-64-v3" in proc.stderr
