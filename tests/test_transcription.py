@@ -62,7 +62,8 @@ def test_dt_agrees_with_dms_on_the_same_time_grid():
 def test_dt_360_steps_agrees_with_dms_120_intervals(rho_inf):
     """Issue #5's bound, DT with 360 steps against DMS with N = 120, M = 3 (same h): β and T1 within 5 %
     of their peaks (measured: β 0.013 %, T1 0.13 % at ρ∞ = 0.8; 2.1 % and 0.6 % at ρ∞ = 0). Before DT
-    had the output rate condition at t0, it did not converge at ρ∞ = 0.8 and its T1 zig-zagged 13 % off."""
+    had the output rate condition at t0, it did not converge at ρ∞ = 0.8 and its T1 zig-zagged 13 % off.
+    DT runs the SQP here (its default); with Ipopt its convergence depended on rounding."""
     dt = umdms.solve_dt(PROBLEM, N=360, rho_inf=rho_inf, progress=False)
     dms = umdms.solve_dms(PROBLEM, N=120, M=3, rho_inf=rho_inf, threads=2, progress=False,
                           ipopt_options={"tol": 1e-9, "constr_viol_tol": 1e-6})
@@ -74,8 +75,22 @@ def test_dt_360_steps_agrees_with_dms_120_intervals(rho_inf):
     assert np.max(np.abs(dt.u[:, T1] - dms.u[:, T1])) <= 0.05 * np.max(np.abs(dms.u[:, T1]))
 
 
+def test_dt_by_the_sqp_and_by_ipopt_reach_the_same_optimum():
+    """Two independent NLP solvers on the DT NLP of 90 steps: the same inputs and internal motion (to
+    far below the 5 % that DT and DMS are held to), and the SQP within a few iterations."""
+    sqp = umdms.solve_dt(PROBLEM, N=90, progress=False, nlp_solver="sqp", tol=1e-8)
+    ipopt = umdms.solve_dt(PROBLEM, N=90, progress=False, nlp_solver="ipopt", tol=1e-8)
+    assert sqp.success and ipopt.success, (sqp.message, ipopt.message)
+    assert sqp.settings["nlp_solver"] == "sqp" and ipopt.settings["nlp_solver"] == "ipopt"
+    for a, b in ((sqp.u, ipopt.u), (sqp.internal, ipopt.internal)):
+        assert np.max(np.abs(a - b)) <= 1e-4 * np.max(np.abs(b))
+    assert sqp.iterations <= 5
+
+
 @pytest.mark.parametrize("kwargs, match", [({"N": 0}, "N must be >= 1"), ({"rho_inf": 2.0}, "rho_inf"),
-                                           ({"tol": 0.0}, "tol must be > 0")])
+                                           ({"tol": 0.0}, "tol must be > 0"),
+                                           ({"nlp_solver": "newton"}, "nlp_solver must be one of"),
+                                           ({"threads": 0}, "threads")])
 def test_dt_bad_arguments(kwargs, match):
     with pytest.raises(ValueError, match=match):
         umdms.solve_dt(PROBLEM, progress=False, **kwargs)
@@ -89,7 +104,7 @@ def test_dt_unreachable_task_raises_before_any_ipopt_work():
 
 
 def test_dt_that_runs_out_of_iterations_reports_it():
-    """Two Ipopt iterations cannot reach tol from the rigid guess: success False, Ipopt's status and
+    """Two iterations cannot reach tol from the rigid guess: success False, Ipopt's status and
     message, and the iterate it stopped at (not the guess)."""
     sol = umdms.solve_dt(PROBLEM, N=60, max_iter=2, progress=False)
     assert not sol.success

@@ -16,7 +16,7 @@ from . import _core
 from ._checks import positive_int
 from .integrator import check_constraint_rank
 from .problem import InverseDynamicsProblem
-from .shooting import check_solver_args, rigid_motion, run_nlp
+from .shooting import check_solver_args, default_threads, resolve_nlp_solver, rigid_motion, run_nlp
 from .solution import Solution
 
 __all__ = ["solve_dt", "DT_IPOPT_OPTIONS", "dt_termination"]
@@ -44,22 +44,29 @@ def dt_termination(tol: float, constr_viol_tol: float) -> dict[str, Any]:
 
 def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8, tol: float = 1e-6,
              max_iter: int = 200, initial_guess: str = "rigid", progress: bool = True,
-             ipopt_options: Optional[Mapping[str, Any]] = None, line_search: str = "filter") -> Solution:
+             ipopt_options: Optional[Mapping[str, Any]] = None, line_search: str = "auto",
+             nlp_solver: str = "auto", threads: Optional[int] = None) -> Solution:
     """Feedforward inputs by direct transcription with N generalized-α steps (h = (tf − t0)/N).
 
     Compare with :func:`umdms.solve_dms` on the same time grid: DT with N steps against DMS with N/M
     intervals of M steps. Returns a :class:`Solution` (method "dt") whose node and dense arrays are the
     step values; a failed solve has ``success = False`` and Ipopt's message. Besides y(t_n) = y_d(t_n) at
     every step, the output rate at t0 is ẏ_d(t0), the one output condition that no step implies (without
-    it the start's output velocity is free and the first inputs spike to absorb it). ``line_search`` as for
-    :func:`umdms.solve_dms`. Besides ``tol``, the solve also ends at Ipopt's acceptable level of
-    :func:`dt_termination` (constraints still within tol; ``status`` 1, counted as success).
+    it the start's output velocity is free and the first inputs spike to absorb it). ``line_search`` and
+    ``nlp_solver`` as for :func:`umdms.solve_dms` (default: the SQP with full steps; its KKT solve groups the
+    constraints step by step, ``threads`` for its factorization, default all cores). Ipopt on DT walks a
+    path that rounding changes: at 360 steps and ρ∞ = 0.8 it took 6 iterations with one build of the core
+    and stalled at a dual infeasibility of 1e-2 for 40 with the other, from the second iterate on;
+    the SQP takes 3 iterations with either. Besides ``tol``, the solve also ends at the acceptable level
+    of :func:`dt_termination` (constraints still within tol; ``status`` 1, counted as success).
     """
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")
     N = positive_int(N, "N")
     rho, tol, max_iter, options = check_solver_args(rho_inf, tol, max_iter, initial_guess, ipopt_options,
-                                                    line_search)
+                                                    line_search, nlp_solver)
+    nlp_solver = resolve_nlp_solver(nlp_solver, line_search, options)  # DT's own Ipopt options do not count
+    threads = default_threads() if threads is None else positive_int(threads, "threads")
 
     t_total = time.perf_counter()
     model = problem.model
@@ -85,7 +92,7 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
     rule = dt_termination(float(options.get("tol", tol)), float(options.get("constr_viol_tol", tol)))
     settings = {**DT_IPOPT_OPTIONS, **rule, **options}
     run = run_nlp(nlp, x0, N + 1, nz, problem.internal, r, tol, max_iter, settings,
-                  progress, banner, line_search, "umdms DT")
+                  progress, banner, line_search, "umdms DT", nlp_solver, threads)
     driver = run.driver
     success = run.status in (0, 1)
     Z = np.asarray(run.x).reshape(N + 1, nz)
@@ -105,7 +112,8 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
                    settings={"N": N, "M": 1, "rho_inf": rho, "tol": tol, "max_iter": max_iter, "h": h,
                              "initial_guess": initial_guess, "line_search": line_search, "t0": problem.t0,
                              "tf": problem.tf, "initial_objective": float(nlp.objective(x0)[0]),
-                             "nlp_solver": run.nlp_solver, "solver_options": run.settings})
+                             "nlp_solver": run.nlp_solver, "threads": threads, "solver_options": run.settings,
+                             "core_build": _core.build})
     if progress:
         print(f"umdms DT: {'success' if success else 'FAILED'} ({run.message}) after {iterations} iterations, "
               f"{total:.3f} s", flush=True)
