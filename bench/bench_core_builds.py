@@ -2,8 +2,9 @@
 module (SSE2) and with the x86-64-v3 one (AVX2/FMA), each in its own process (UMDMS_CORE selects it;
 only one core can live in a process), the two alternating round by round so that the shared machine's
 slow and fast phases fall on both alike. Prints per build the medians over rounds of the solve time,
-its evaluation and NLP-solver parts, and one NLP evaluation on 1 thread, and the median over rounds of
-the per-round ratio x86-64-v3 / baseline.
+its evaluation and NLP-solver parts, and, on 1 thread, of one NLP evaluation and one factorization and
+one solve of the SQP's KKT system, and the median over rounds of the per-round ratio x86-64-v3 /
+baseline. The 1-thread parts are the steadier figures on a shared machine.
 
     python bench/bench_core_builds.py [--N 80] [--M 5] [--threads 2] [--rounds 9] [--repeats 3]
 """
@@ -35,18 +36,33 @@ rigid = rigid_motion(problem, t)
 nlp = _core.ShootingNLP(problem.model.core, N, M, problem.t0, problem.tf, 0.8, 1e-10, 25, 1, True,
                         problem.trajectory(t), problem.objective_terms(N, rigid.q))
 x = np.hstack([rigid.q, rigid.v, rigid.u]).ravel()
-samples = []
-for _ in range(6):
-    t0 = time.perf_counter()
-    nlp.evaluate(x, True)
-    samples.append(time.perf_counter() - t0)
+out = nlp.evaluate(x, True)
+rows, cols = nlp.jacobian_structure()
+kkt = _core.EqualityKKT(nlp.n_constraints, nlp.n_variables, np.asarray(rows, np.int32), np.asarray(cols, np.int32), 1)
+jac, g, c = np.asarray(out["jac"]), np.asarray(out["grad"])[:, None], np.asarray(out["c"])[:, None]
+
+
+def timed(f, k):
+    samples = []
+    for _ in range(k):
+        t0 = time.perf_counter()
+        f()
+        samples.append(time.perf_counter() - t0)
+    return statistics.median(samples)
+
+
+eval_1 = timed(lambda: nlp.evaluate(x, True), 5)
+factorize = timed(lambda: kkt.factorize(jac), 15)
+kkt.set_hessian(1.0, np.zeros((nlp.n_variables, 0)), np.zeros((0, 0)))
+solve = timed(lambda: kkt.solve(-g, -c, 10), 15)
 med = lambda key: statistics.median(r.timings[key] for r in runs)
 print(json.dumps({"build": umdms.core_build, "total": med("total"), "evaluation": med("evaluation"),
-                  "solver": med("solver"), "eval_1thread": statistics.median(samples[1:])}))
+                  "solver": med("solver"), "eval_1thread": eval_1, "factorize": factorize, "kkt_solve": solve}))
 """
 BUILDS = ("baseline", "x86-64-v3")
 KEYS = (("total", "solve"), ("evaluation", "evaluations"), ("solver", "NLP solver + py"),
-        ("eval_1thread", "1 evaluation, 1 thread"))
+        ("eval_1thread", "1 evaluation, 1 thread"), ("factorize", "KKT factorization, 1 thr"),
+        ("kkt_solve", "KKT solve, 1 thread"))
 
 
 def run(build: str, args: argparse.Namespace) -> dict:
