@@ -74,7 +74,10 @@ def plot(rows: list[dict], threads: int, path) -> None:
     ax = fig.add_subplot()
     Ns = [r["N"] for r in rows]
     M = rows[0]["dt_steps"] // rows[0]["N"] if rows else 3
-    ax.plot(Ns, [r["dt_seconds"] for r in rows], "o-", label=f"DT ({M}N steps, {rows[0]['dt_solver'] if rows else ''})")
+    ax.plot(Ns, [r["dt_seconds"] for r in rows], "o-", label=f"DT ({M}N steps)")
+    for r in rows:  # the NLP solver that produced each DT point (the SQP hands over to Ipopt where it fails)
+        ax.annotate(r["dt_solver"], (r["N"], r["dt_seconds"]), textcoords="offset points", xytext=(4, -12),
+                    fontsize=8)
     ax.plot(Ns, [r["dms_serial_seconds"] for r in rows], "s-", label="DMS serial")
     ax.plot(Ns, [r["dms_parallel_seconds"] for r in rows], "^-", label=f"DMS {threads} threads")
     ax.set_xlabel(f"N (shooting intervals, M = {M}; DT: {M}N steps)")
