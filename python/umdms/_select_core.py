@@ -35,7 +35,8 @@ def _x86_64_v3_available() -> tuple[bool, str]:
 
 def load_core() -> ModuleType:
     """Imports the core build for this CPU (or the one UMDMS_CORE names) as ``umdms._core``. Raises
-    ValueError for an unknown UMDMS_CORE and ImportError when the build it names cannot run here."""
+    ValueError for an unknown UMDMS_CORE and ImportError when the build it names cannot run here; with
+    "auto", a v3 module that fails to import falls back to the baseline."""
     choice = os.environ.get("UMDMS_CORE", "auto")
     if choice not in ("auto",) + BUILDS:
         raise ValueError(f"UMDMS_CORE must be one of {['auto', *BUILDS]}, got {choice!r}")
@@ -46,6 +47,11 @@ def load_core() -> ModuleType:
             build = "x86-64-v3"
         elif choice == "x86-64-v3":
             raise ImportError(f"UMDMS_CORE=x86-64-v3: {why}")
-    core = importlib.import_module(_MODULES[build])
+    try:
+        core = importlib.import_module(_MODULES[build])
+    except ImportError:
+        if choice != "auto" or build == "baseline":
+            raise
+        core = importlib.import_module(_MODULES["baseline"])  # a damaged v3 module: the portable one still runs
     sys.modules["umdms._core"] = core
     return core
