@@ -148,6 +148,24 @@ def test_more_shooting_intervals_shrink_the_dense_output_error(solution):
     assert solution.output_error()["dense_max"] < 0.5 * coarse.output_error()["dense_max"]
 
 
+def replayed_output_error(sol, h=1e-4):
+    """max |y − y_d| when simulate() at the step h drives the model with the node inputs from the first node."""
+    res = umdms.simulate(sol.model, sol.q_nodes[0], sol.v_nodes[0], sol.t[0], sol.t[-1], h,
+                         (sol.t_nodes, sol.u_nodes), rho_inf=0.8, tol=1e-12, consistency_tol=1e-6)
+    return float(np.max(np.abs(_core.outputs(sol.model.core, res.q) - PROBLEM.trajectory(res.t))))
+
+
+def test_dense_error_is_second_order_in_h_at_a_fixed_number_of_steps_per_interval(solution):
+    """At fixed M, halving h doubles N and so the number of interval starts. With a0 = v̇0 at every start
+    (the scheme's a approximates v̇(t0 + (α_m − α_f) h)), each start added an O(h²) error and the N of them
+    a first-order term: from N = 80 to 320 the replayed error fell 8.4× (order 1.5). With the second-order
+    start (shift_start) it falls like h²: 5.29e-5 → 3.30e-6 m, 16.1× (measured)."""
+    fine = umdms.solve_dms(PROBLEM, N=320, M=5, threads=2, progress=False)
+    assert fine.success, fine.message
+    ratio = replayed_output_error(solution) / replayed_output_error(fine)
+    assert ratio > 2 ** (2 * 1.9), ratio  # order above 1.9
+
+
 def test_warm_start_and_zero_velocity_guess_converge_to_the_same_solution(solution):
     warm = umdms.solve_dms(PROBLEM, N=80, M=5, threads=2, warm_start=solution, progress=False)
     assert warm.success and warm.iterations <= 1

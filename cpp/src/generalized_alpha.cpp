@@ -28,7 +28,11 @@ GeneralizedAlphaWorkspace::GeneralizedAlphaWorkspace(const Model& model)
       v_prev(Vec::Zero(model.nq())),
       vdot_prev(Vec::Zero(model.nq())),
       a_prev(Vec::Zero(model.nq())),
-      zero_r(Vec::Zero(model.nq())) {}
+      zero_r(Vec::Zero(model.nq())),
+      u_shifted(Vec::Zero(model.n_inputs())) {
+  shifted.q = shifted.v = shifted.vdot = shifted.a = zero_r;
+  shifted.lambda = Vec::Zero(model.n_constraints());
+}
 
 namespace {
 
@@ -59,6 +63,21 @@ bool start(const Model& model, GeneralizedAlphaWorkspace& ws, const Eigen::Ref<c
   s.vdot = ws.sol.head(r);
   s.lambda = ws.sol.tail(m);
   s.a = s.vdot;
+  return true;
+}
+
+bool shift_start(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
+                 const Eigen::Ref<const Vec>& u, const Eigen::Ref<const Vec>& u_rate, StepState& s) {
+  const double delta = (p.alpha_m - p.alpha_f) * h;
+  if (delta == 0.0) return true;
+  StepState& z = ws.shifted;
+  z.t = s.t + delta;
+  z.q = s.q + delta * s.v + (0.5 * delta * delta) * s.vdot;
+  z.v = s.v + delta * s.vdot;
+  z.lambda = s.lambda;
+  ws.u_shifted = u + delta * u_rate;
+  if (!start(model, ws, ws.u_shifted, z)) return false;
+  s.a = z.vdot;
   return true;
 }
 

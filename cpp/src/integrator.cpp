@@ -15,7 +15,7 @@ Trajectory::Trajectory(const Model& model, int steps)
       lambda(Mat::Zero(model.n_constraints(), steps + 1)) {}
 
 IntegratorWorkspace::IntegratorWorkspace(const Model& model)
-    : ga(model), sens(model), u(Vec::Zero(model.n_inputs())) {
+    : ga(model), sens(model), u(Vec::Zero(model.n_inputs())), u_rate(Vec::Zero(model.n_inputs())) {
   state.q = state.v = state.vdot = state.a = Vec::Zero(model.nq());
   state.lambda = Vec::Zero(model.n_constraints());
 }
@@ -47,6 +47,14 @@ bool begin(const Model& model, IntegratorWorkspace& ws, double t0, const Eigen::
     return false;
   }
   return true;
+}
+
+// a0 to second order (shift_start), with u(t) = ws.u + (t − t0) ws.u_rate near t0.
+bool shift(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set, IntegrationReport& rep) {
+  if (shift_start(model, ws.ga, set.scheme, set.h, ws.u, ws.u_rate, ws.state)) return true;
+  rep.failed_step = 0;
+  rep.message = "second-order start failed: [M B^T; B 0] is singular at the Taylor state t0 + (alpha_m - alpha_f) h";
+  return false;
 }
 
 bool advance(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set, int n, bool tangent,
@@ -85,6 +93,11 @@ IntegrationReport shooting_interval(const Model& model, IntegratorWorkspace& ws,
   ws.u = u0;
   if (!begin(model, ws, t0, q0, v0, rep)) return rep;
   if (jac && !start_sensitivity(model, ws.ga, ws.state, ws.sens)) return singular_sensitivity(rep, 0);
+  const double length = steps * set.h;
+  ws.u_rate = (u1 - u0) / length;
+  if (!shift(model, ws, set, rep)) return rep;
+  if (jac && !shift_start_sensitivity(model, ws.ga, set.scheme, set.h, 1.0 / length, ws.sens))
+    return singular_sensitivity(rep, 0);
   store(ws.state, traj, 0);
   for (int n = 1; n <= steps; ++n) {
     const double w1 = static_cast<double>(n) / steps, w0 = 1.0 - w1;  // eq. (19) at t_n
@@ -109,6 +122,9 @@ IntegrationReport simulate(const Model& model, IntegratorWorkspace& ws, const In
   IntegrationReport rep;
   ws.u = U.col(0);
   if (!begin(model, ws, t0, q0, v0, rep)) return rep;
+  if (U.cols() > 1) ws.u_rate = (U.col(1) - U.col(0)) / set.h;
+  else ws.u_rate.setZero();
+  if (!shift(model, ws, set, rep)) return rep;
   store(ws.state, &traj, 0);
   for (int n = 1; n < U.cols(); ++n) {
     ws.u = U.col(n);

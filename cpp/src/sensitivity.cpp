@@ -6,7 +6,7 @@ Sensitivity::Sensitivity(const Model& model)
     : qr(model.nq(), model.n_constraints()), lu_z(model.nq() - model.n_constraints()) {
   const Index r = model.nq(), m = model.n_constraints(), nu = model.n_inputs(), np = 2 * r + 2 * nu;
   const Index nz = r - m;
-  dq = dv = dvdot = da = hist = dvdot0 = dv0 = Mat::Zero(r, np);
+  dq = dv = dvdot = da = hist = dvdot0 = dv0 = dq_shifted = dv_shifted = Mat::Zero(r, np);
   rhs = sol = Mat::Zero(r + m, np);
   dBvdot_dq = Mat::Zero(m, r);
   qr_work = Vec::Zero(r);
@@ -17,29 +17,52 @@ Sensitivity::Sensitivity(const Model& model)
   rhs_z = y = Mat::Zero(nz, np);
 }
 
-bool start_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const StepState& s, Sensitivity& ds) {
+namespace {
+
+// dv̇ of the consistent start at z, whose start matrix ws.lu holds: the differentiated start system
+//   M dv̇ + Bᵀ dλ = A du − K_t dq − C_t dv,   B dv̇ = −(∂(Bv̇)/∂q + ∂H/∂q) dq − 2 ∂(Bv)/∂q dv
+// for the seeds dq, dv (r × np) and du = w0 duᵏ + w1 duᵏ⁺¹. Writes dvdot (r × np).
+bool start_derivative(const Model& model, GeneralizedAlphaWorkspace& ws, const StepState& z, const Mat& dq,
+                      const Mat& dv, double w0, double w1, Sensitivity& ds, Mat& dvdot) {
   const Index r = model.nq(), m = model.n_constraints(), nu = model.n_inputs();
   ModelData& d = ws.data;
-  // ∂(B v̇0)/∂q: the constraint-rate kernel evaluated with v̇0 in the place of v.
-  evaluate(model, d, s.q, s.vdot, ws.zero_r, s.lambda, s.t, kConstraintRate);
+  // ∂(B v̇)/∂q: the constraint-rate kernel evaluated with v̇ in the place of v.
+  evaluate(model, d, z.q, z.vdot, ws.zero_r, z.lambda, z.t, kConstraintRate);
   ds.dBvdot_dq = d.dBv_dq;
-  evaluate(model, d, s.q, s.v, s.vdot, s.lambda, s.t, kTangent | kConstraintRate);
+  evaluate(model, d, z.q, z.v, z.vdot, z.lambda, z.t, kTangent | kConstraintRate);
+  ds.dBvdot_dq += d.dHv_dq;
+  ds.rhs.topRows(r).noalias() = -d.Kt * dq;
+  ds.rhs.topRows(r).noalias() -= d.Ct * dv;
+  ds.rhs.block(0, 2 * r, r, nu) += w0 * model.input_matrix();
+  ds.rhs.block(0, 2 * r + nu, r, nu) += w1 * model.input_matrix();
+  ds.rhs.bottomRows(m).noalias() = -ds.dBvdot_dq * dq;
+  ds.rhs.bottomRows(m).noalias() -= 2.0 * d.dBv_dq * dv;
+  ds.sol = ws.lu.solve(ds.rhs);
+  dvdot = ds.sol.topRows(r);
+  return dvdot.allFinite();
+}
 
+}  // namespace
+
+bool start_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const StepState& s, Sensitivity& ds) {
+  const Index r = model.nq();
   ds.dq.setZero();
   ds.dv.setZero();
   ds.dq.leftCols(r).setIdentity();
   ds.dv.middleCols(r, r).setIdentity();
-  // M dv̇ + Bᵀ dλ = A du − K_t dq − C_t dv;  B dv̇ = −(∂(Bv̇)/∂q + ∂H/∂q) dq − 2 ∂(Bv)/∂q dv
-  ds.rhs.setZero();
-  ds.rhs.block(0, 0, r, r) = -d.Kt;
-  ds.rhs.block(0, r, r, r) = -d.Ct;
-  ds.rhs.block(0, 2 * r, r, nu) = model.input_matrix();
-  ds.rhs.block(r, 0, m, r) = -(ds.dBvdot_dq + d.dHv_dq);
-  ds.rhs.block(r, r, m, r) = -2.0 * d.dBv_dq;
-  ds.sol = ws.lu.solve(ds.rhs);  // the start matrix [M Bᵀ; B 0], factorized by start()
-  ds.dvdot = ds.sol.topRows(r);
+  if (!start_derivative(model, ws, s, ds.dq, ds.dv, 1.0, 0.0, ds, ds.dvdot)) return false;
   ds.da = ds.dvdot;
-  return ds.dvdot.allFinite();
+  return true;
+}
+
+bool shift_start_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
+                             double w1_rate, Sensitivity& ds) {
+  const double delta = (p.alpha_m - p.alpha_f) * h;
+  if (delta == 0.0) return true;
+  ds.dq_shifted = ds.dq + delta * ds.dv + (0.5 * delta * delta) * ds.dvdot;
+  ds.dv_shifted = ds.dv + delta * ds.dvdot;
+  const double w1 = delta * w1_rate;
+  return start_derivative(model, ws, ws.shifted, ds.dq_shifted, ds.dv_shifted, 1.0 - w1, w1, ds, ds.da);
 }
 
 bool step_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,

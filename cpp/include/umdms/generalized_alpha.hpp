@@ -42,6 +42,8 @@ struct GeneralizedAlphaWorkspace {
   Vec rhs, sol;                  // r + m
   Vec q_prev, v_prev, vdot_prev, a_prev;
   Vec zero_r;
+  StepState shifted;             // the Taylor state of shift_start()
+  Vec u_shifted;                 // s
 };
 
 struct StepReport {
@@ -54,6 +56,17 @@ struct StepReport {
 // sets a = v̇. Returns false (and leaves s unchanged but for vdot/a/lambda) if [M Bᵀ; B 0] is singular.
 // On success ws.lu holds the factorization of the start matrix (reused by the sensitivity start).
 bool start(const Model& model, GeneralizedAlphaWorkspace& ws, const Eigen::Ref<const Vec>& u, StepState& s);
+
+// Second-order start of the pseudo-acceleration; call right after a successful start(). The scheme's
+// a_n approximates v̇(t_n + δ), δ = (α_m − α_f) h, not v̇(t_n) (Arnold & Brüls 2007), so a = v̇0 is
+// O(h) off for ρ∞ < 1. Once per horizon that costs an O(h²) error; in multiple shooting every interval
+// starts afresh and the N errors add up to a first-order term in the inputs (at M = 5: dense error
+// falling 2.7× instead of 4× per halving of h). Sets s.a = v̇ of the consistent start at the Taylor
+// state (t0 + δ, q0 + δ v0 + δ²/2 v̇0, v0 + δ v̇0) with u + δ u_rate: a0 = v̇(t0 + δ) + O(h²).
+// s.vdot and s.lambda stay those of t0. ws.shifted holds that state and ws.lu its start matrix (for
+// shift_start_sensitivity). δ = 0 (ρ∞ = 1) leaves s as it is. Returns false where start() would.
+bool shift_start(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
+                 const Eigen::Ref<const Vec>& u, const Eigen::Ref<const Vec>& u_rate, StepState& s);
 
 // One step t → t + h with u(t + h) = u_next, in place. With `tangent_at_solution`, on success
 // ws.S.topLeftCorner(r, r) holds the dynamic block (1−α_m)/(1−α_f) M + γh C_t + βh² K_t and ws.data

@@ -38,7 +38,7 @@ struct IntegratorWorkspace {
   GeneralizedAlphaWorkspace ga;
   StepState state;
   Sensitivity sens;
-  Vec u;                             // s
+  Vec u, u_rate;                     // s, s
 };
 
 // Shooting interval map (eqs. 5–6, 19): `steps` steps of h from (t0, q0, v0) with u linear from u0 at
