@@ -16,8 +16,10 @@ The CasADi side (``casadi`` from the ``bench`` extra) is set up as well as CasAD
 Setup (building the expression graphs and nlpsol) is not timed; the time is the nlpsol call.
 
 Equal accuracy: at the same h, RK4 (fourth order) is more accurate than generalized-α (second
-order); a last row per N gives umdms with 2, 4, 8 or 16 times M, the first that is as accurate as the
-most accurate CasADi solution, and the fastest CasADi time over its time.
+order). Two more rows per N compare at equal accuracy both ways: umdms with 2, 3, 4, 6, 8, 12 or 16
+times M, the first that is as accurate as the most accurate CasADi solution (the fastest CasADi time
+over its time); and the fastest CasADi variant with 1 … M − 1 RK4 steps per interval, the fewest that
+is as accurate as umdms at M (its time over umdms's).
 
 Accuracy: each solution's node inputs, interpolated linearly, drive one reference simulation of the
 relative-coordinate model (scipy DOP853, rtol 1e-11) from the solution's own first node; the dense
@@ -230,7 +232,7 @@ def main() -> None:
         if casadi_rows and N <= args.equal_accuracy_max_N:
             target = min(r["dense_error"] for r in casadi_rows)
             fastest = min(r["seconds"] for r in casadi_rows)
-            for k in (2, 4, 8, 16):
+            for k in (2, 3, 4, 6, 8, 12, 16):
                 runs = [umdms.solve_dms(problem, N=N, M=k * args.M, threads=args.threads, progress=False)
                         for _ in range(args.repeats)]
                 sol = runs[0]
@@ -245,6 +247,29 @@ def main() -> None:
                   f"(fastest CasADi / this)", flush=True)
             rows.append({"N": N, "method": f"umdms M={k * args.M}", "seconds": t_eq, "iterations": sol.iterations,
                          "success": bool(sol.success), "dense_error": err, "fastest_casadi_over_this": fastest / t_eq})
+            # The other way round: the fastest CasADi variant with fewer RK4 steps per interval, the
+            # fewest that is as accurate as umdms at M.
+            fastest_variant = min(casadi_rows, key=lambda r: r["seconds"])["method"].split(" ", 1)[1]
+            umdms_row = next(r for r in rows if r["N"] == N and r["method"] == "umdms")
+            for mc in range(1, args.M):
+                solver, _, t_nodes = build(fastest_variant, problem, f, yfun, N, mc, args.threads)
+                w0, times = guess(problem, t_nodes), []
+                for _ in range(args.repeats):
+                    t0 = time.perf_counter()
+                    res = solver(x0=w0, lbg=0, ubg=0)
+                    times.append(time.perf_counter() - t0)
+                stats = solver.stats()
+                w = np.asarray(res["x"]).ravel()
+                err = reference_error(f, yfun, problem, t_nodes, w[: 8 * (N + 1)].reshape(N + 1, 8)[0],
+                                      w[8 * (N + 1):].reshape(N + 1, 3))
+                if stats["success"] and err <= umdms_row["dense_error"]:
+                    t_ca = statistics.median(times)
+                    print(f"{N:5d} {f'casadi {fastest_variant} M = {mc}':24s} {t_ca:10.3f} {stats['iter_count']:5d} "
+                          f"{'ok':8s} {err:13.2e} {t_ca / t_umdms:14.1f}x (this / umdms at M = {args.M})", flush=True)
+                    rows.append({"N": N, "method": f"casadi {fastest_variant} M={mc}", "seconds": t_ca,
+                                 "iterations": stats["iter_count"], "success": True, "dense_error": err,
+                                 "umdms_speedup": t_ca / t_umdms})
+                    break
     if args.json:
         from umdms._io import atomic_write
 

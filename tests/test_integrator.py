@@ -116,6 +116,23 @@ def amplification_matrix(omega: float, h: float, rho: float) -> np.ndarray:
     return A
 
 
+@pytest.mark.parametrize("rho", [0.0, 0.5, 0.8, 1.0])
+def test_shift_start_sets_the_pseudo_acceleration_of_the_shifted_time(rho):
+    """The scheme's a approximates v̇(t + (α_m − α_f) h): shift_start puts a there (to O(h³)), while
+    start() leaves a = v̇(t), off by (α_m − α_f) h v⃛ (0.05 at ρ∞ = 0.8 for this oscillator)."""
+    omega, h, th0, om0 = 3.0, 1e-2, 0.3, 0.5
+    p = umdms.generalized_alpha_parameters(rho)
+    delta = (p["alpha_m"] - p["alpha_f"]) * h
+    stepper = _core.Stepper(rotational_oscillator(omega).core, h, rho, 1e-12, 25)
+    s = stepper.start([th0], [om0], 0.0, np.zeros(0))
+    assert s.a[0] == s.vdot[0]
+    stepper.shift_start(s, np.zeros(0), np.zeros(0))
+    exact = -omega**2 * (th0 * np.cos(omega * delta) + om0 / omega * np.sin(omega * delta))
+    # what is left is the Taylor state's δ³/6 θ⃛(0) = −δ³/6 ω² ω0, times −ω²
+    assert abs(s.a[0] - exact) <= 1.05 * omega**4 * abs(delta) ** 3 * om0 / 6 + 1e-12
+    assert s.vdot[0] == pytest.approx(-omega**2 * th0, rel=1e-12)  # the true acceleration stays that of t
+
+
 @pytest.mark.parametrize("rho", RHOS)
 def test_spectral_radius_at_high_frequency_equals_rho_inf(rho):
     # The limit eigenvalue is triple, so the eigenvalues converge like (ωh)^(-2/3): take ωh = 1e12.

@@ -87,7 +87,24 @@ void bind_integrator(py::module_& m) {
             if (!start(*st.model, st.ws, u, s)) throw std::invalid_argument("[M B^T; B 0] is singular at q");
             return s;
           },
-          "q"_a, "v"_a, "t"_a, "u"_a, "Consistent start: vdot, lam from (q, v, u(t)); a = vdot.")
+          "q"_a, "v"_a, "t"_a, "u"_a,
+          "Consistent start: vdot, lam from (q, v, u(t)); a = vdot (first order for rho_inf < 1: see shift_start).")
+      .def(
+          "shift_start",
+          [](Stepper& st, StepState& s, const Eigen::Ref<const Vec>& u, const Eigen::Ref<const Vec>& u_rate) {
+            bind::check_vector(u, st.model->n_inputs(), "u");
+            bind::check_vector(u_rate, st.model->n_inputs(), "u_rate");
+            bind::check_vector(s.q, st.model->nq(), "state.q");
+            bind::check_vector(s.v, st.model->nq(), "state.v");
+            bind::check_vector(s.vdot, st.model->nq(), "state.vdot");
+            bind::check_vector(s.lambda, st.model->n_constraints(), "state.lam");
+            bind::check_finite(s.t, "state.t");
+            if (!shift_start(*st.model, st.ws, st.set.scheme, st.set.h, u, u_rate, s))
+              throw std::invalid_argument("[M B^T; B 0] is singular at the Taylor state");
+          },
+          "state"_a, "u"_a, "u_rate"_a,
+          "After start(): a = vdot at t + (alpha_m - alpha_f) h, what the scheme's a approximates (second-order "
+          "start, as simulate and the shooting intervals use); u_rate = du/dt at t.")
       .def(
           "step",
           [](Stepper& st, StepState& s, const Eigen::Ref<const Vec>& u_next) {
