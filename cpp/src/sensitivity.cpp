@@ -6,7 +6,8 @@ Sensitivity::Sensitivity(const Model& model)
     : qr(model.nq(), model.n_constraints()), lu_z(model.nq() - model.n_constraints()) {
   const Index r = model.nq(), m = model.n_constraints(), nu = model.n_inputs(), np = 2 * r + 2 * nu;
   const Index nz = r - m;
-  dq = dv = dvdot = da = hist = dvdot0 = dv0 = dq_shifted = dv_shifted = Mat::Zero(r, np);
+  dq = dv = dvdot = da = hist = dvdot0 = dv0 = Mat::Zero(r, np);
+  shift_coupling = Mat::Zero(r + m, r);
   rhs = sol = Mat::Zero(r + m, np);
   dBvdot_dq = Mat::Zero(m, r);
   qr_work = Vec::Zero(r);
@@ -20,23 +21,32 @@ Sensitivity::Sensitivity(const Model& model)
 namespace {
 
 // dv̇ of the consistent start at z, whose start matrix ws.lu holds: the differentiated start system
-//   M dv̇ + Bᵀ dλ = A du − K_t dq − C_t dv,   B dv̇ = −(∂(Bv̇)/∂q + ∂H/∂q) dq − 2 ∂(Bv)/∂q dv
-// for the seeds dq, dv (r × np) and du = w0 duᵏ + w1 duᵏ⁺¹. Writes dvdot (r × np).
-bool start_derivative(const Model& model, GeneralizedAlphaWorkspace& ws, const StepState& z, const Mat& dq,
-                      const Mat& dv, double w0, double w1, Sensitivity& ds, Mat& dvdot) {
+//   M dv̇ + Bᵀ dλ = A du − K_t dq − C_t dv,   B dv̇ = −G dq − 2 D dv,   G = ∂(Bv̇)/∂q + ∂H/∂q, D = ∂(Bv)/∂q,
+// with du = w0 duᵏ + w1 duᵏ⁺¹ and the seeds of the Taylor state at t0 + δ (δ = 0: t0 itself)
+//   dq = [I δI 0 0] + δ²/2 dv̇0,   dv = [0 I 0 0] + δ dv̇0,   dv̇0 = ds.dvdot.
+// Written out by blocks, the seeds cost one (r + m) × r × np product instead of four. Writes dvdot.
+bool start_derivative(const Model& model, GeneralizedAlphaWorkspace& ws, const StepState& z, double delta, double w0,
+                      double w1, Sensitivity& ds, Mat& dvdot) {
   const Index r = model.nq(), m = model.n_constraints(), nu = model.n_inputs();
   ModelData& d = ws.data;
   // ∂(B v̇)/∂q: the constraint-rate kernel evaluated with v̇ in the place of v.
   evaluate(model, d, z.q, z.vdot, ws.zero_r, z.lambda, z.t, kConstraintRate);
   ds.dBvdot_dq = d.dBv_dq;
   evaluate(model, d, z.q, z.v, z.vdot, z.lambda, z.t, kTangent | kConstraintRate);
-  ds.dBvdot_dq += d.dHv_dq;
-  ds.rhs.topRows(r).noalias() = -d.Kt * dq;
-  ds.rhs.topRows(r).noalias() -= d.Ct * dv;
-  ds.rhs.block(0, 2 * r, r, nu) += w0 * model.input_matrix();
-  ds.rhs.block(0, 2 * r + nu, r, nu) += w1 * model.input_matrix();
-  ds.rhs.bottomRows(m).noalias() = -ds.dBvdot_dq * dq;
-  ds.rhs.bottomRows(m).noalias() -= 2.0 * d.dBv_dq * dv;
+  ds.dBvdot_dq += d.dHv_dq;  // G
+  ds.rhs.setZero();
+  ds.rhs.block(0, 0, r, r) = -d.Kt;
+  ds.rhs.block(0, r, r, r) = -d.Ct - delta * d.Kt;
+  ds.rhs.block(0, 2 * r, r, nu) = w0 * model.input_matrix();
+  ds.rhs.block(0, 2 * r + nu, r, nu) = w1 * model.input_matrix();
+  ds.rhs.block(r, 0, m, r) = -ds.dBvdot_dq;
+  ds.rhs.block(r, r, m, r) = -2.0 * d.dBv_dq - delta * ds.dBvdot_dq;
+  if (delta != 0.0) {
+    const double c2 = 0.5 * delta * delta;
+    ds.shift_coupling.topRows(r) = c2 * d.Kt + delta * d.Ct;
+    ds.shift_coupling.bottomRows(m) = c2 * ds.dBvdot_dq + (2.0 * delta) * d.dBv_dq;
+    ds.rhs.noalias() -= ds.shift_coupling * ds.dvdot;
+  }
   ds.sol = ws.lu.solve(ds.rhs);
   dvdot = ds.sol.topRows(r);
   return dvdot.allFinite();
@@ -50,7 +60,7 @@ bool start_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const 
   ds.dv.setZero();
   ds.dq.leftCols(r).setIdentity();
   ds.dv.middleCols(r, r).setIdentity();
-  if (!start_derivative(model, ws, s, ds.dq, ds.dv, 1.0, 0.0, ds, ds.dvdot)) return false;
+  if (!start_derivative(model, ws, s, 0.0, 1.0, 0.0, ds, ds.dvdot)) return false;
   ds.da = ds.dvdot;
   return true;
 }
@@ -59,10 +69,8 @@ bool shift_start_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, 
                              double w1_rate, Sensitivity& ds) {
   const double delta = (p.alpha_m - p.alpha_f) * h;
   if (delta == 0.0) return true;
-  ds.dq_shifted = ds.dq + delta * ds.dv + (0.5 * delta * delta) * ds.dvdot;
-  ds.dv_shifted = ds.dv + delta * ds.dvdot;
   const double w1 = delta * w1_rate;
-  return start_derivative(model, ws, ws.shifted, ds.dq_shifted, ds.dv_shifted, 1.0 - w1, w1, ds, ds.da);
+  return start_derivative(model, ws, ws.shifted, delta, 1.0 - w1, w1, ds, ds.da);
 }
 
 bool step_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,

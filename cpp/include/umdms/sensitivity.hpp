@@ -24,7 +24,7 @@ struct Sensitivity {
   Mat dq, dv, dvdot, da;  // r × np: derivatives of the state at the current step
   // scratch, sized once
   Mat hist, dvdot0, dv0;  // r × np
-  Mat dq_shifted, dv_shifted;  // r × np, seeds of the Taylor state of shift_start()
+  Mat shift_coupling;     // (r + m) × r, how dv̇0 enters the derivative of shift_start()
   Mat rhs, sol;           // (r + m) × np, the start system
   Mat dBvdot_dq;          // m × r
   Eigen::HouseholderQR<Mat> qr;  // of Bᵀ (r × m)
@@ -42,8 +42,8 @@ struct Sensitivity {
 // Returns false if the result is not finite.
 bool start_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const StepState& s, Sensitivity& ds);
 
-// Derivative of shift_start() (call right after it, after start_sensitivity): da = dv̇ at the Taylor
-// state, seeded with dq + δ dv + δ²/2 dv̇ and dv + δ dv̇. w1_rate = dw1/dt of the input weights (1/(M h)
+// Derivative of shift_start() (call right after it, after start_sensitivity, whose identity seeds it
+// assumes): da = dv̇ at the Taylor state, seeded with dq + δ dv + δ²/2 dv̇ and dv + δ dv̇. w1_rate = dw1/dt of the input weights (1/(M h)
 // on a shooting interval): u(t0 + δ) = (1 − δ w1_rate) uᵏ + δ w1_rate uᵏ⁺¹.
 bool shift_start_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
                              double w1_rate, Sensitivity& ds);
