@@ -61,16 +61,18 @@ def test_dt_agrees_with_dms_on_the_same_time_grid():
 @pytest.mark.parametrize("rho_inf", [0.8, 0.0])
 def test_dt_360_steps_agrees_with_dms_120_intervals(rho_inf):
     """Issue #5's bound, DT with 360 steps against DMS with N = 120, M = 3 (same h): β and T1 within 5 %
-    of their peaks (measured: β 0.013 %, T1 0.13 % at ρ∞ = 0.8; 2.1 % and 0.6 % at ρ∞ = 0). Before DT
+    of their peaks (measured: β 0.013 %, T1 0.12 % at ρ∞ = 0.8; 0.025 % and 0.16 % at ρ∞ = 0). Before DT
     had the output rate condition at t0, it did not converge at ρ∞ = 0.8 and its T1 zig-zagged 13 % off.
-    DT runs the SQP here (its default); with Ipopt its convergence depended on rounding."""
+    Before DMS's intervals had the second-order start, β was 2.1 % off at ρ∞ = 0 (a0 = v̇0 there is a
+    whole step off what a approximates), hence the tighter 0.5 % on β. DT runs the SQP here (its
+    default); with Ipopt its convergence depended on rounding."""
     dt = umdms.solve_dt(PROBLEM, N=360, rho_inf=rho_inf, progress=False)
     dms = umdms.solve_dms(PROBLEM, N=120, M=3, rho_inf=rho_inf, threads=2, progress=False,
                           ipopt_options={"tol": 1e-9, "constr_viol_tol": 1e-6})
     assert dt.success and dt.status == 0, dt.message
     assert dms.success, dms.message
     assert np.allclose(dt.t, dms.t)
-    assert np.max(np.abs(dt.internal - dms.internal)) <= 0.05 * np.max(np.abs(dms.internal))
+    assert np.max(np.abs(dt.internal - dms.internal)) <= 0.005 * np.max(np.abs(dms.internal))
     T1 = 1
     assert np.max(np.abs(dt.u[:, T1] - dms.u[:, T1])) <= 0.05 * np.max(np.abs(dms.u[:, T1]))
 
