@@ -118,8 +118,9 @@ def amplification_matrix(omega: float, h: float, rho: float) -> np.ndarray:
 
 @pytest.mark.parametrize("rho", [0.0, 0.5, 0.8, 1.0])
 def test_shift_start_sets_the_pseudo_acceleration_of_the_shifted_time(rho):
-    """The scheme's a approximates v̇(t + (α_m − α_f) h): shift_start puts a there (to O(h³)), while
-    start() leaves a = v̇(t), off by (α_m − α_f) h v⃛ (0.05 at ρ∞ = 0.8 for this oscillator)."""
+    """The scheme's a approximates v̇(t + (α_m − α_f) h): shift_start puts a there (O(h²) in general, O(h³)
+    for this oscillator, whose v̇ depends on q only), while start() leaves a = v̇(t), off by (α_m − α_f) h v̈
+    (0.005 at ρ∞ = 0.8 and 0.045 at ρ∞ = 0 here)."""
     omega, h, th0, om0 = 3.0, 1e-2, 0.3, 0.5
     p = umdms.generalized_alpha_parameters(rho)
     delta = (p["alpha_m"] - p["alpha_f"]) * h

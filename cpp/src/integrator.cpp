@@ -53,7 +53,8 @@ bool begin(const Model& model, IntegratorWorkspace& ws, double t0, const Eigen::
 bool shift(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set, IntegrationReport& rep) {
   if (shift_start(model, ws.ga, set.scheme, set.h, ws.u, ws.u_rate, ws.state)) return true;
   rep.failed_step = 0;
-  rep.message = "second-order start failed: [M B^T; B 0] is singular at the Taylor state t0 + (alpha_m - alpha_f) h";
+  rep.message =
+      "second-order start failed: [M B^T; B 0] singular or non-finite at the Taylor state t0 + (alpha_m - alpha_f) h";
   return false;
 }
 
@@ -90,6 +91,10 @@ IntegrationReport shooting_interval(const Model& model, IntegratorWorkspace& ws,
                                     Mat* jac, Trajectory* traj) {
   const Index r = model.nq();
   IntegrationReport rep;
+  if (steps < 1) {
+    rep.message = "a shooting interval needs steps >= 1";
+    return rep;
+  }
   ws.u = u0;
   if (!begin(model, ws, t0, q0, v0, rep)) return rep;
   if (jac && !start_sensitivity(model, ws.ga, ws.state, ws.sens)) return singular_sensitivity(rep, 0);

@@ -60,8 +60,8 @@ bool start(const Model& model, GeneralizedAlphaWorkspace& ws, const Eigen::Ref<c
 // Second-order start of the pseudo-acceleration; call right after a successful start(). The scheme's
 // a_n approximates v̇(t_n + δ), δ = (α_m − α_f) h, not v̇(t_n) (Arnold & Brüls 2007), so a = v̇0 is
 // O(h) off for ρ∞ < 1. Once per horizon that costs an O(h²) error; in multiple shooting every interval
-// starts afresh and the N errors add up to a first-order term in the inputs (at M = 5: dense error
-// falling 2.7× instead of 4× per halving of h). Sets s.a = v̇ of the consistent start at the Taylor
+// starts afresh and the N errors add up to a first-order term in the inputs (at M = 5 the benchmark's
+// output error fell 3.1× and 2.7× instead of 4× per halving of h). Sets s.a = v̇ of the consistent start at the Taylor
 // state (t0 + δ, q0 + δ v0 + δ²/2 v̇0, v0 + δ v̇0) with u + δ u_rate: a0 = v̇(t0 + δ) + O(h²).
 // s.vdot and s.lambda stay those of t0. ws.shifted holds that state and ws.lu its start matrix (for
 // shift_start_sensitivity). δ = 0 (ρ∞ = 1) leaves s as it is. Returns false where start() would.

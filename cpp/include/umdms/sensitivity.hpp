@@ -26,7 +26,7 @@ struct Sensitivity {
   Mat hist, dvdot0, dv0;  // r × np
   Mat shift_coupling;     // (r + m) × r, how dv̇0 enters the derivative of shift_start()
   Mat rhs, sol;           // (r + m) × np, the start system
-  Mat dBvdot_dq;          // m × r
+  Mat dBvdot_dq;          // m × r: ∂(Bv̇)/∂q, then G = ∂(Bv̇)/∂q + ∂H/∂q
   Eigen::HouseholderQR<Mat> qr;  // of Bᵀ (r × m)
   Vec qr_work;            // r
   Mat N;                  // r × n_z, orthonormal basis of ker B
@@ -42,8 +42,9 @@ struct Sensitivity {
 // Returns false if the result is not finite.
 bool start_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const StepState& s, Sensitivity& ds);
 
-// Derivative of shift_start() (call right after it, after start_sensitivity, whose identity seeds it
-// assumes): da = dv̇ at the Taylor state, seeded with dq + δ dv + δ²/2 dv̇ and dv + δ dv̇. w1_rate = dw1/dt of the input weights (1/(M h)
+// Derivative of shift_start(): call start_sensitivity() before shift_start() (which refactorizes ws.lu;
+// this function assumes start_sensitivity's identity seeds), then this right after shift_start().
+// Writes da = dv̇ at the Taylor state, seeded with dq + δ dv + δ²/2 dv̇ and dv + δ dv̇. w1_rate = dw1/dt of the input weights (1/(M h)
 // on a shooting interval): u(t0 + δ) = (1 − δ w1_rate) uᵏ + δ w1_rate uᵏ⁺¹.
 bool shift_start_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
                              double w1_rate, Sensitivity& ds);
