@@ -164,6 +164,31 @@ def check_models(f, model):
     return out
 
 
+def time_umdms(problem, f, yfun, N, M, threads, repeats):
+    """(first solution, median solve time, dense error) of `repeats` umdms solves."""
+    runs = [umdms.solve_dms(problem, N=N, M=M, threads=threads, progress=False) for _ in range(repeats)]
+    sol = runs[0]
+    x0_rel = np.concatenate([cart_three_arms_relative(sol.q_nodes[0]), cart_three_arms_relative(sol.v_nodes[0])])
+    err = reference_error(f, yfun, problem, sol.t_nodes, x0_rel, sol.u_nodes)
+    return sol, statistics.median(r.timings["total"] for r in runs), err
+
+
+def time_casadi(variant, problem, f, yfun, N, M, threads, repeats, max_seconds=float("inf")):
+    """(solver stats, median solve time, slowest solve, dense error) of up to `repeats` CasADi solves
+    (fewer once one took longer than max_seconds)."""
+    solver, _, t_nodes = build(variant, problem, f, yfun, N, M, threads)
+    w0, times = guess(problem, t_nodes), []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        res = solver(x0=w0, lbg=0, ubg=0)
+        times.append(time.perf_counter() - t0)
+        if times[-1] > max_seconds:
+            break
+    w = np.asarray(res["x"]).ravel()
+    X, U = w[: 8 * (N + 1)].reshape(N + 1, 8), w[8 * (N + 1):].reshape(N + 1, 3)
+    return solver.stats(), statistics.median(times), max(times), reference_error(f, yfun, problem, t_nodes, X[0], U)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--N", type=int, nargs="+", default=[40, 80, 160, 320, 640, 1280])
@@ -190,12 +215,7 @@ def main() -> None:
     rows, slow = [], set()
     umdms.solve_dms(problem, N=20, M=args.M, threads=args.threads, progress=False)
     for N in args.N:
-        runs = [umdms.solve_dms(problem, N=N, M=args.M, threads=args.threads, progress=False)
-                for _ in range(args.repeats)]
-        sol = runs[0]
-        t_umdms = statistics.median(r.timings["total"] for r in runs)
-        x0_rel = np.concatenate([cart_three_arms_relative(sol.q_nodes[0]), cart_three_arms_relative(sol.v_nodes[0])])
-        err = reference_error(f, yfun, problem, sol.t_nodes, x0_rel, sol.u_nodes)
+        sol, t_umdms, err = time_umdms(problem, f, yfun, N, args.M, args.threads, args.repeats)
         print(f"{N:5d} {'umdms DMS (gen.-alpha)':24s} {t_umdms:10.3f} {sol.iterations:5d} "
               f"{'ok' if sol.success else 'FAILED':8s} {err:13.2e} {'':>15s}", flush=True)
         rows.append({"N": N, "method": "umdms", "seconds": t_umdms, "iterations": sol.iterations,
@@ -204,27 +224,14 @@ def main() -> None:
             if variant in slow:
                 print(f"{N:5d} {'casadi ' + variant:24s} {'skipped (slower than --max-casadi-seconds)':>40s}")
                 continue
-            solver, _, t_nodes = build(variant, problem, f, yfun, N, args.M, args.threads)
-            w0 = guess(problem, t_nodes)
-            times = []
-            for _ in range(args.repeats):
-                t0 = time.perf_counter()
-                res = solver(x0=w0, lbg=0, ubg=0)
-                times.append(time.perf_counter() - t0)
-                if times[-1] > args.max_casadi_seconds:
-                    break
-            stats = solver.stats()
-            w = np.asarray(res["x"]).ravel()
-            X = w[: 8 * (N + 1)].reshape(N + 1, 8)
-            U = w[8 * (N + 1):].reshape(N + 1, 3)
-            err = reference_error(f, yfun, problem, t_nodes, X[0], U)
-            t_ca = statistics.median(times)
+            stats, t_ca, t_max, err = time_casadi(variant, problem, f, yfun, N, args.M, args.threads, args.repeats,
+                                                  args.max_casadi_seconds)
             ok = stats["success"]
             print(f"{N:5d} {'casadi ' + variant:24s} {t_ca:10.3f} {stats['iter_count']:5d} "
                   f"{'ok' if ok else 'FAILED':8s} {err:13.2e} {t_ca / t_umdms:14.1f}x", flush=True)
             rows.append({"N": N, "method": "casadi " + variant, "seconds": t_ca, "iterations": stats["iter_count"],
                          "success": bool(ok), "dense_error": err, "umdms_speedup": t_ca / t_umdms})
-            if max(times) > args.max_casadi_seconds:
+            if t_max > args.max_casadi_seconds:
                 slow.add(variant)
         # Equal accuracy: RK4 is fourth order, generalized-α second order, so at the same h CasADi's
         # solution is the more accurate one. umdms with more steps per interval until it is as accurate.
@@ -233,13 +240,7 @@ def main() -> None:
             target = min(r["dense_error"] for r in casadi_rows)
             fastest = min(r["seconds"] for r in casadi_rows)
             for k in (2, 3, 4, 6, 8, 12, 16):
-                runs = [umdms.solve_dms(problem, N=N, M=k * args.M, threads=args.threads, progress=False)
-                        for _ in range(args.repeats)]
-                sol = runs[0]
-                t_eq = statistics.median(r.timings["total"] for r in runs)
-                x0_rel = np.concatenate([cart_three_arms_relative(sol.q_nodes[0]),
-                                         cart_three_arms_relative(sol.v_nodes[0])])
-                err = reference_error(f, yfun, problem, sol.t_nodes, x0_rel, sol.u_nodes)
+                sol, t_eq, err = time_umdms(problem, f, yfun, N, k * args.M, args.threads, args.repeats)
                 if err <= target or k == 16:
                     break
             print(f"{N:5d} {f'umdms M = {k * args.M} (same accuracy)':24s} {t_eq:10.3f} {sol.iterations:5d} "
@@ -252,18 +253,8 @@ def main() -> None:
             fastest_variant = min(casadi_rows, key=lambda r: r["seconds"])["method"].split(" ", 1)[1]
             umdms_row = next(r for r in rows if r["N"] == N and r["method"] == "umdms")
             for mc in range(1, args.M):
-                solver, _, t_nodes = build(fastest_variant, problem, f, yfun, N, mc, args.threads)
-                w0, times = guess(problem, t_nodes), []
-                for _ in range(args.repeats):
-                    t0 = time.perf_counter()
-                    res = solver(x0=w0, lbg=0, ubg=0)
-                    times.append(time.perf_counter() - t0)
-                stats = solver.stats()
-                w = np.asarray(res["x"]).ravel()
-                err = reference_error(f, yfun, problem, t_nodes, w[: 8 * (N + 1)].reshape(N + 1, 8)[0],
-                                      w[8 * (N + 1):].reshape(N + 1, 3))
+                stats, t_ca, _, err = time_casadi(fastest_variant, problem, f, yfun, N, mc, args.threads, args.repeats)
                 if stats["success"] and err <= umdms_row["dense_error"]:
-                    t_ca = statistics.median(times)
                     print(f"{N:5d} {f'casadi {fastest_variant} M = {mc}':24s} {t_ca:10.3f} {stats['iter_count']:5d} "
                           f"{'ok':8s} {err:13.2e} {t_ca / t_umdms:14.1f}x (this / umdms at M = {args.M})", flush=True)
                     rows.append({"N": N, "method": f"casadi {fastest_variant} M={mc}", "seconds": t_ca,
