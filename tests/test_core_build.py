@@ -95,3 +95,22 @@ def test_asking_for_a_build_that_cannot_run_here_says_why(tmp_path):
         proc = _run(tmp_path, "x86-64-v3", "import umdms\n")
         assert proc.returncode != 0
         assert "UMDMS_CORE=x86-64-v3" in proc.stderr
+
+
+@pytest.mark.parametrize("preset, expected", [
+    ({}, "PASSIVE"),                                  # umdms's default, set before the OpenMP runtime loads
+    ({"OMP_WAIT_POLICY": "ACTIVE"}, "ACTIVE"),        # the user's own policy wins
+    ({"GOMP_SPINCOUNT": "300000"}, None),             # so does the user's own spin count
+])
+def test_the_openmp_wait_policy_is_passive_unless_the_user_chose_one(preset, expected):
+    env = {k: v for k, v in os.environ.items() if k not in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")}
+    env.update(preset)
+    script = ("import os, umdms\n"
+              "loaded = [l for l in open('/proc/self/maps') if 'omp' in l.rsplit('/', 1)[-1]]\n"
+              "print(os.environ.get('OMP_WAIT_POLICY'), bool(loaded) or not os.path.exists('/proc/self/maps'))\n")
+    proc = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    # the last line: an editable install may print its rebuild first
+    policy, runtime_loaded = proc.stdout.splitlines()[-1].split()
+    assert policy == str(expected)
+    assert runtime_loaded == "True"  # the core did load an OpenMP runtime, after the policy was set

@@ -8,6 +8,9 @@ the two is ever imported: both register the same C++ types with pybind11.
 
 The environment variable ``UMDMS_CORE`` overrides the choice: ``auto`` (default), ``baseline`` or
 ``x86-64-v3``.
+
+Before the core (and with it the OpenMP runtime) loads, :func:`load_core` sets ``OMP_WAIT_POLICY=PASSIVE``
+unless ``OMP_WAIT_POLICY`` or ``GOMP_SPINCOUNT`` is already set: see :data:`OPENMP_WAIT_POLICY`.
 """
 from __future__ import annotations
 
@@ -16,10 +19,19 @@ import os
 import sys
 from types import ModuleType
 
-__all__ = ["BUILDS", "load_core"]
+__all__ = ["BUILDS", "OPENMP_WAIT_POLICY", "load_core"]
 
 BUILDS = ("baseline", "x86-64-v3")
 _MODULES = {"baseline": "umdms._core", "x86-64-v3": "umdms._core_x86_64_v3"}
+
+# OpenMP threads that wait for the next parallel region spin first (GNU: 300 000 rounds) and sleep
+# after. With another process busy on one of the cores, a spinning thread spends its time slice on the
+# spin and then waits for the next slice; every later region waits for it. The SQP's KKT solves open a
+# few hundred short regions per solve, so on 2 cores beside one busy process a 2-thread DMS solve at
+# N = 80 took 0.62 s against 0.32 s on 1 thread. Sleeping at once, a waiting thread is woken by the
+# kernel when the next region starts: 0.30 s, and on an idle machine the same times as spinning
+# (bench/bench_contention.py). The runtime reads the variable once, when it loads.
+OPENMP_WAIT_POLICY = "PASSIVE"
 
 
 def _x86_64_v3_available() -> tuple[bool, str]:
@@ -37,6 +49,8 @@ def load_core() -> ModuleType:
     """Imports the core build for this CPU (or the one UMDMS_CORE names) as ``umdms._core``. Raises
     ValueError for an unknown UMDMS_CORE and ImportError when the build it names cannot run here; with
     "auto", a v3 module that fails to import falls back to the baseline."""
+    if "OMP_WAIT_POLICY" not in os.environ and "GOMP_SPINCOUNT" not in os.environ:
+        os.environ["OMP_WAIT_POLICY"] = OPENMP_WAIT_POLICY
     choice = os.environ.get("UMDMS_CORE", "auto")
     if choice not in ("auto",) + BUILDS:
         raise ValueError(f"UMDMS_CORE must be one of {['auto', *BUILDS]}, got {choice!r}")

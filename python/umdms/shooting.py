@@ -230,7 +230,8 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
 
     N shooting intervals of M generalized-α steps (ρ∞), one evaluation per Ipopt iterate integrates
     all intervals with their exact sensitivities in parallel on ``threads`` (default: all cores this
-    process may use). Ipopt runs with the limited-memory Hessian; ``tol`` is both its overall and its
+    process may use; the results do not depend on it; umdms sets OMP_WAIT_POLICY=PASSIVE when it is
+    imported unless you set OMP_WAIT_POLICY or GOMP_SPINCOUNT, see ``umdms._select_core``). Ipopt runs with the limited-memory Hessian; ``tol`` is both its overall and its
     constraint-violation tolerance. ``initial_guess``: "rigid" (the equilibrium motion, paper section 5)
     or "rigid-zero-velocity"; ``warm_start``: a Solution whose nodes start the solve (interpolated if
     its N differs). ``newton_tol``: the integrator's Newton tolerance; the constraint values must be
