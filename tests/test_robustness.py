@@ -12,9 +12,12 @@ from umdms.examples import cart_three_arms, cart_three_arms_initial_configuratio
 
 def test_a_massless_free_direction_is_reported_not_returned_as_nan():
     model = fixed_and_slider()  # node S slides without mass: M is singular on the constraint manifold
-    q, v = umdms.project_state(model, model.q_ref, np.zeros(model.nq))
-    with pytest.raises(umdms.IntegrationError, match="singular"):
-        umdms.interval_map(model, q, v, np.zeros(0), np.zeros(0), 0.0, 0.01, 3)
+    # [M Bᵀ; B 0] is singular: the projection and the consistent start both say so (with the rcond
+    # estimate of earlier versions the projection passed, and the failure came later)
+    with pytest.raises(ValueError, match="q: projection: .* singular"):
+        umdms.project_state(model, model.q_ref, np.zeros(model.nq))
+    with pytest.raises(umdms.IntegrationError, match="singular at q0 \\(a free direction without mass"):
+        umdms.interval_map(model, model.q_ref, np.zeros(model.nq), np.zeros(0), np.zeros(0), 0.0, 0.01, 3)
 
 
 def test_redundant_constraints_are_named():

@@ -34,6 +34,12 @@ GeneralizedAlphaWorkspace::GeneralizedAlphaWorkspace(const Model& model)
   shifted.lambda = Vec::Zero(model.n_constraints());
 }
 
+bool regular(const Eigen::PartialPivLU<Mat>& lu) {
+  if (lu.rows() == 0) return true;
+  const auto pivots = lu.matrixLU().diagonal().cwiseAbs();
+  return pivots.allFinite() && pivots.minCoeff() > 1e-12 * pivots.maxCoeff();
+}
+
 namespace {
 
 inline double inf_norm(const Vec& x) { return x.size() ? x.lpNorm<Eigen::Infinity>() : 0.0; }
@@ -45,7 +51,7 @@ bool factorize_kkt(GeneralizedAlphaWorkspace& ws, Index r, Index m) {
   ws.S.bottomLeftCorner(m, r) = ws.data.B;
   ws.S.bottomRightCorner(m, m).setZero();
   ws.lu.compute(ws.S);
-  return ws.lu.rcond() > 1e-13;
+  return regular(ws.lu);
 }
 
 }  // namespace

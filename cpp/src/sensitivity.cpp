@@ -92,7 +92,7 @@ bool step_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const G
   ds.NtK.noalias() = ds.N.transpose() * ws.S.topLeftCorner(r, r);  // K̂ from step()
   ds.Kz.noalias() = ds.NtK * ds.N;
   ds.lu_z.compute(ds.Kz);
-  if (r > m && !(ds.lu_z.rcond() > 1e-13)) return false;
+  if (!regular(ds.lu_z)) return false;
   ds.NtM.noalias() = ds.N.transpose() * d.M;
   ds.NtC.noalias() = ds.N.transpose() * d.Ct;
   ds.NtA.noalias() = ds.N.transpose() * model.input_matrix();
