@@ -1,9 +1,10 @@
 """DMS solve of the benchmark: time, iterations and the split evaluation / NLP solver, 1 and 2 threads,
 for N = 40 … 1280 (M = 5), with Ipopt and with the SQP (same iterates, own KKT solve) and their
 ratio, plus the speed-up of one NLP evaluation (all intervals with sensitivities) on 2 threads
-against 1, the thread counts interleaved sample by sample (median of the per-round ratios). Medians of
-repeats. "used" names the solver that produced the
-result (the SQP hands over to Ipopt where its linear algebra fails).
+against 1, the thread counts interleaved sample by sample (median of the per-round ratios), and in
+the same rounds what the machine allowed: 2 serial evaluations at once against one alone (see
+eval_times). Medians of repeats. "used" names the solver that produced the result (the SQP hands over
+to Ipopt where its linear algebra fails).
 
 A last table checks "solve time at most linear in N": solve time per interval for --scaling-N with
 the default solver on the most threads, the N interleaved round by round (--rounds), so that the shared
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import threading
 import time
 
 import numpy as np
@@ -30,23 +32,45 @@ from umdms.shooting import rigid_motion
 def eval_times(problem, N, M, threads, repeats):
     """Median time of one evaluation (all intervals with sensitivities) per thread count, the thread
     counts interleaved sample by sample so that the shared machine's slow and fast phases fall on each
-    alike, and the median over rounds of the per-round speed-up against the first thread count."""
+    alike; the median over rounds of the per-round speed-up against the first thread count; and per
+    thread count T the machine's bound on that speed-up in the same rounds: T·t_alone / t_concurrent,
+    with T serial evaluations of their own NLPs at the same time on T Python threads (the core
+    releases the GIL). On T independent cores the bound is T; cores that share anything (a host's
+    hyperthread sibling, cache, memory bus, other guests) lower it, for any parallel code."""
     t = np.linspace(problem.t0, problem.tf, N + 1)
     rigid = rigid_motion(problem, t)
     x = np.hstack([rigid.q, rigid.v, rigid.u]).ravel()
-    nlps = {th: _core.ShootingNLP(problem.model.core, N, M, problem.t0, problem.tf, 0.8, 1e-10, 25, th, True,
-                                  problem.trajectory(t), problem.objective_terms(N, rigid.q)) for th in threads}
-    for nlp in nlps.values():
+
+    def make(th):
+        return _core.ShootingNLP(problem.model.core, N, M, problem.t0, problem.tf, 0.8, 1e-10, 25, th, True,
+                                 problem.trajectory(t), problem.objective_terms(N, rigid.q))
+
+    nlps = {th: make(th) for th in threads}
+    serial = [make(1) for _ in range(max(threads))]
+    for nlp in [*nlps.values(), *serial]:
         nlp.evaluate(x, True)
+
+    def concurrent(T):
+        team = [threading.Thread(target=nlp.evaluate, args=(x, True)) for nlp in serial[:T]]
+        t0 = time.perf_counter()
+        for worker in team:
+            worker.start()
+        for worker in team:
+            worker.join()
+        return time.perf_counter() - t0
+
     samples = {th: [] for th in threads}
+    together = {th: [] for th in threads}
     for _ in range(repeats):
         for th, nlp in nlps.items():
             t0 = time.perf_counter()
             nlp.evaluate(x, True)
             samples[th].append(time.perf_counter() - t0)
+            together[th].append(concurrent(th) if th > 1 else samples[th][-1])
     base = samples[threads[0]]
     speedup = {th: statistics.median(b / s for b, s in zip(base, samples[th])) for th in threads}
-    return {th: statistics.median(v) for th, v in samples.items()}, speedup
+    bound = {th: statistics.median(th * b / c for b, c in zip(base, together[th])) for th in threads}
+    return {th: statistics.median(v) for th, v in samples.items()}, speedup, bound
 
 
 def interleaved_scaling(problem, Ns, M, threads, rounds) -> None:
@@ -92,7 +116,7 @@ def main() -> None:
                                     nlp_solver=solver) for _ in range(reps)]
             med = lambda key: statistics.median(r.timings[key] for r in runs)
             if not evals:
-                evals, speedups = eval_times(problem, N, args.M, args.threads, 3 * args.repeats)
+                evals, speedups, bounds = eval_times(problem, N, args.M, args.threads, 3 * args.repeats)
             r0 = runs[0]
             totals[ls, solver, th] = med("total")
             print(f"{N:5d} {ls:>11s} {solver:>6s} {r0.settings['nlp_solver']:>6s} {th:4d} {med('total'):10.3f} "
@@ -104,7 +128,9 @@ def main() -> None:
         if args.threads[0] == 1:
             for th in args.threads[1:]:
                 print(f"      evaluation speed-up on {th} threads: {speedups[th]:.2f} "
-                      f"(efficiency {speedups[th] / th:.0%}; median of {3 * args.repeats} interleaved rounds)")
+                      f"(efficiency {speedups[th] / th:.0%}; median of {3 * args.repeats} interleaved rounds); "
+                      f"the machine allowed {bounds[th]:.2f} ({th} serial evaluations at once), "
+                      f"so {speedups[th] / bounds[th]:.0%} of it")
     if args.scaling_N:
         interleaved_scaling(problem, sorted(args.scaling_N), args.M, max(args.threads), args.rounds)
 

@@ -2,8 +2,10 @@
 // integrated with its sensitivities, for N = 40 … 1280 and 1 … max threads, static and dynamic
 // schedule, at the rigid-motion guess ("even": similar Newton work per interval) and at a guess whose
 // first quarter of intervals starts fast ("uneven": those need more Newton iterations); (b) one
-// generalized-α step with and without sensitivities. Serial baseline first, then speed-up and
-// parallel efficiency; medians of repeated runs; a table on stdout and the same numbers as JSON.
+// generalized-α step with and without sensitivities; (c) on the most threads T, the speed-up against
+// what the machine allows: T serial evaluations at once against one alone (see machine_bound). Serial
+// baseline first, then speed-up and parallel efficiency; medians of repeated runs; a table on stdout
+// and the same numbers as JSON.
 //
 //     python bench/write_case.py --out build/bench/cart_three_arms.case
 //     build/bench/bench/bench_shooting build/bench/cart_three_arms.case [--N 40 80 …] [--M 5]
@@ -125,6 +127,61 @@ Evaluation time_evaluation(const bench::Case& cs, int N, int M, int threads, boo
   return {t, rep.newton_iterations, c};
 }
 
+// (c) What the machine allows: per round, one serial evaluation alone, then T serial evaluations of
+// their own NLPs at the same time on T std::threads, then one evaluation on T OpenMP threads. On T
+// independent cores the T concurrent evaluations take as long as one alone; where the cores share
+// anything (a hyperthread sibling, the cache or the memory bus, a host that runs other guests) they
+// take longer, and T·t_alone / t_concurrent bounds the speed-up any parallel evaluation can reach.
+// Rounds interleave the three, and the medians are of per-round ratios, so the machine's drift falls
+// on all three alike.
+struct Bound {
+  double alone, concurrent, parallel, speedup, bound;
+};
+
+Bound machine_bound(const bench::Case& cs, int N, int M, int threads, int rounds) {
+  std::vector<bench::ShootingCase> serial;
+  for (int i = 0; i < threads; ++i) serial.push_back(bench::shooting_case(cs, N, M, 1, true));
+  bench::ShootingCase par = bench::shooting_case(cs, N, M, threads, true);
+  struct Out {
+    Vec c, jac, grad;
+    double f = 0.0;
+  };
+  std::vector<Out> out(threads + 1);
+  for (Out& o : out) {
+    o.c.resize(par.nlp->n_constraints());
+    o.jac.resize(par.nlp->n_nonzeros());
+    o.grad.resize(par.nlp->n_variables());
+  }
+  auto eval = [&](bench::ShootingCase& sc, Out& o) {
+    const ShootingReport rep = sc.nlp->evaluate(sc.x, o.c, o.jac, o.f, o.grad, true);
+    if (!rep.ok) throw std::runtime_error("evaluation failed: " + rep.message);
+  };
+  auto timed = [](auto&& run) {
+    const auto t0 = std::chrono::steady_clock::now();
+    run();
+    return seconds_since(t0);
+  };
+  std::vector<double> alone, concurrent, parallel, speedup, bound;
+  eval(serial[0], out[0]);
+  eval(par, out[threads]);
+  for (int round = 0; round < rounds; ++round) {
+    alone.push_back(timed([&] { eval(serial[0], out[0]); }));
+    concurrent.push_back(timed([&] {
+      std::vector<std::thread> team;
+      for (int i = 0; i < threads; ++i) team.emplace_back([&, i] { eval(serial[i], out[i]); });
+      for (std::thread& t : team) t.join();
+    }));
+    parallel.push_back(timed([&] { eval(par, out[threads]); }));
+    speedup.push_back(alone.back() / parallel.back());
+    bound.push_back(threads * alone.back() / concurrent.back());
+  }
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  return {median(alone), median(concurrent), median(parallel), median(speedup), median(bound)};
+}
+
 }  // namespace
 
 int main(int argc, char** argv) try {
@@ -210,7 +267,28 @@ int main(int argc, char** argv) try {
     }
     std::fflush(stdout);
   }
-  json << "]}\n";
+  json << "]";
+
+  const int T = args.threads.back();
+  if (T > 1) {
+    std::printf("\n(c) what the machine allows on %d threads: %d serial evaluations at once against one alone\n", T, T);
+    std::printf("%6s %11s %15s %14s %9s %8s %13s\n", "N", "alone [ms]", "concurrent [ms]", "parallel [ms]",
+                "speed-up", "bound", "speed-up/bound");
+    json << ", \"machine_bound\": [";
+    bool first_bound = true;
+    for (int N : args.N) {
+      const Bound b = machine_bound(cs, N, args.M, T, 3 * args.repeats);
+      std::printf("%6d %11.3f %15.3f %14.3f %9.2f %8.2f %12.0f%%\n", N, b.alone * 1e3, b.concurrent * 1e3,
+                  b.parallel * 1e3, b.speedup, b.bound, 100.0 * b.speedup / b.bound);
+      std::fflush(stdout);
+      json << (first_bound ? "" : ", ") << "{\"N\": " << N << ", \"threads\": " << T << ", \"alone_ms\": "
+           << b.alone * 1e3 << ", \"concurrent_ms\": " << b.concurrent * 1e3 << ", \"parallel_ms\": "
+           << b.parallel * 1e3 << ", \"speedup\": " << b.speedup << ", \"bound\": " << b.bound << "}";
+      first_bound = false;
+    }
+    json << "]";
+  }
+  json << "}\n";
   if (!args.json_path.empty()) {
     const std::string tmp = args.json_path + ".tmp";
     {
