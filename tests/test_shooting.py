@@ -205,7 +205,12 @@ def test_a_failing_solve_reports_honestly():
     sol = umdms.solve_dms(PROBLEM, N=40, M=5, threads=1, max_iter=1, progress=False)
     assert not sol.success
     assert sol.status == -1 and "Maximum number of iterations" in sol.message
-    assert "the SQP failed" in sol.message and "filter line search" in sol.message  # the fallback ran
+    # max_iter bounds all attempts together: no fallback solve from the start once it is spent
+    assert sol.iterations == 1 and "solved again" not in sol.message
+    assert [(h["attempt"], h["solver"]) for h in sol.history] == [(0, "sqp"), (0, "sqp")]
+    failed = umdms.solve_dms(PROBLEM, N=20, M=3, threads=1, newton_max_iter=1, progress=False)
+    assert not failed.success and "Newton did not converge" in failed.message
+    assert np.isnan(failed.objective)  # never evaluated successfully: no objective to report
 
 
 @pytest.mark.parametrize("N", [40, 320])
@@ -236,6 +241,17 @@ def test_full_steps_and_the_filter_line_search_reach_the_same_solution(N):
     ({"ipopt_options": {"hessian_approximation": "exact"}}, ValueError, "not available"),
     ({"warm_start": "previous"}, TypeError, "warm_start must be a umdms Solution"),
     ({"line_search": "armijo"}, ValueError, "line_search must be one of"),
+    ({"N": 2**31}, ValueError, "N must be <= 2147483647"),  # the core's indices are C++ ints
+    ({"N": 10**7}, ValueError, r"needs about .* GB of memory, more than this machine's"),
+    ({"M": 2**31}, ValueError, "M must be <= 2147483647"),
+    ({"threads": 10**5}, ValueError, r"threads must be <= \d+ \(8 per core"),  # 100 000 crashed OpenMP
+    ({"ipopt_options": 5}, TypeError, "ipopt_options must be a mapping"),
+    ({"ipopt_options": {"tol": float("nan")}}, ValueError, r"ipopt_options\['tol'\] must be a number, got nan"),
+    ({"ipopt_options": {"limited_memory_max_history": -3}}, ValueError, "must be >= 0, got -3"),
+    ({"ipopt_options": {"acceptable_tol": 0.0}}, ValueError, r"ipopt_options\['acceptable_tol'\] must be > 0"),
+    ({"ipopt_options": {"max_iter": "ten"}}, TypeError, r"ipopt_options\['max_iter'\] must be an integer"),
+    ({"nlp_solver": "sqp", "ipopt_options": {"bogus_option": 1}}, ValueError,
+     "Ipopt rejects bogus_option=1: .*not a valid option"),  # checked although the SQP does not use it
 ])
 def test_bad_arguments_raise_before_any_work(kwargs, error, match):
     with pytest.raises(error, match=match):
@@ -270,9 +286,10 @@ def test_integrator_failures_inside_the_solve_are_reported():
     assert "Newton did not converge" in sol.message and "interval" in sol.message
 
 
-def test_unknown_ipopt_option_is_rejected_by_name():
+def test_unknown_ipopt_option_is_rejected_by_name(capfd):
     with pytest.raises(ValueError, match="Ipopt rejects no_such_option=3"):
         umdms.solve_dms(PROBLEM, N=10, progress=False, ipopt_options={"no_such_option": 3})
+    assert "no_such_option" not in capfd.readouterr().out  # Ipopt's own words go into the error only
 
 
 def test_ipopt_driver_surfaces_a_callback_exception():

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 from typing import Any
 
 import numpy as np
@@ -24,12 +25,40 @@ def nonnegative_number(x: Any, name: str) -> float:
     return x
 
 
-def positive_int(x: Any, name: str, minimum: int = 1) -> int:
+INT32_MAX = 2**31 - 1  # the core's counts and indices are C++ ints
+
+
+def positive_int(x: Any, name: str, minimum: int = 1, maximum: int = INT32_MAX, why: str = "") -> int:
+    """x as an int in [minimum, maximum]; ``why`` explains the maximum in the error."""
     if isinstance(x, bool) or not isinstance(x, numbers.Integral):
         raise TypeError(f"{name} must be an integer, got {type(x).__name__}")
     if x < minimum:
         raise ValueError(f"{name} must be >= {minimum}, got {x}")
+    if x > maximum:
+        raise ValueError(f"{name} must be <= {maximum}{' (' + why + ')' if why else ''}, got {x}")
     return int(x)
+
+
+def max_threads() -> int:
+    """The most threads a solve accepts: 8 per core this process may use. More never runs faster,
+    and the OpenMP runtime crashes when it cannot create them (100 000 did)."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        cores = os.cpu_count() or 1
+    return 8 * max(1, cores)
+
+
+def thread_count(threads: Any, name: str = "threads") -> int:
+    return positive_int(threads, name, maximum=max_threads(), why="8 per core this process may use")
+
+
+def physical_memory() -> int:
+    """Bytes of physical memory, or 0 where the platform does not say."""
+    try:
+        return int(os.sysconf("SC_PHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, ValueError, OSError):  # pragma: no cover - not POSIX
+        return 0
 
 
 def as_array(x: Any, shape: tuple[int, ...], name: str) -> np.ndarray:

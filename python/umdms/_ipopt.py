@@ -10,11 +10,13 @@ from __future__ import annotations
 import ctypes
 import glob
 import os
+import sys
+import tempfile
 from typing import Any, Callable, Mapping, Optional
 
 import numpy as np
 
-__all__ = ["IpoptError", "STATUS", "solve", "library_path"]
+__all__ = ["IpoptError", "STATUS", "check_options", "solve", "library_path"]
 
 I, D, B, P = ctypes.c_int, ctypes.c_double, ctypes.c_bool, ctypes.c_void_p
 DP, IP = ctypes.POINTER(D), ctypes.POINTER(I)
@@ -117,6 +119,80 @@ def _ptr(a: np.ndarray) -> Any:
     return a.ctypes.data_as(DP)
 
 
+def _add_options(lib: ctypes.CDLL, prob: Any, options: Mapping[str, Any]) -> Optional[tuple[str, Any]]:
+    """Adds the options to an Ipopt problem; the first (key, value) Ipopt rejects, or None."""
+    for key, value in options.items():
+        k = key.encode()
+        if isinstance(value, str):
+            ok = lib.AddIpoptStrOption(prob, k, value.encode())
+        elif isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+            # a whole number may be meant for a real-valued option (max_wall_time=60)
+            ok = lib.AddIpoptIntOption(prob, k, int(value)) or lib.AddIpoptNumOption(prob, k, float(value))
+        else:
+            ok = lib.AddIpoptNumOption(prob, k, float(value))
+        if not ok:
+            return key, value
+    return None
+
+
+@EVAL_F
+def _no_f(*_args):
+    return False
+
+
+@EVAL_GRAD_F
+def _no_grad_f(*_args):
+    return False
+
+
+@EVAL_G
+def _no_g(*_args):
+    return False
+
+
+@EVAL_JAC_G
+def _no_jac_g(*_args):
+    return False
+
+
+@EVAL_H
+def _no_h(*_args):
+    return False
+
+
+def check_options(options: Mapping[str, Any]) -> None:
+    """Raises ValueError naming the first option Ipopt rejects (unknown, or a value out of its range),
+    with Ipopt's own words, before any solve; Ipopt's message does not reach stdout. The options go
+    to a one-variable problem that is never solved."""
+    if not options:
+        return
+    lib = _lib()
+    one = np.zeros(1)
+    prob = lib.CreateIpoptProblem(1, _ptr(one), _ptr(one), 0, None, None, 0, 0, 0, _no_f, _no_g, _no_grad_f,
+                                  _no_jac_g, _no_h)
+    if not prob:
+        raise IpoptError("CreateIpoptProblem failed")
+    try:
+        sys.stdout.flush()
+        with tempfile.TemporaryFile() as said:
+            saved = os.dup(1)
+            try:
+                os.dup2(said.fileno(), 1)
+                rejected = _add_options(lib, prob, options)
+                ctypes.CDLL(None).fflush(None)  # Ipopt's C++ stream and C stdio buffers, into the file
+            finally:
+                os.dup2(saved, 1)
+                os.close(saved)
+            said.seek(0)
+            lines = [" ".join(line.split()) for line in said.read().decode(errors="replace").splitlines()]
+            words = " ".join(dict.fromkeys(line for line in lines if line))  # Ipopt repeats itself per type tried
+    finally:
+        lib.FreeIpoptProblem(prob)
+    if rejected:
+        raise ValueError(f"ipopt_options: Ipopt rejects {rejected[0]}={rejected[1]!r}"
+                         + (f": {words}" if words else " (unknown option or invalid value)"))
+
+
 def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable[[np.ndarray], Mapping[str, Any]],
           x0: np.ndarray, options: Mapping[str, Any],
           intermediate: Optional[Callable[[int, float, float, float, np.ndarray], bool]] = None
@@ -202,17 +278,9 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
         raise IpoptError("CreateIpoptProblem failed")
     handle[0] = prob
     try:
-        for key, value in options.items():
-            k = key.encode()
-            if isinstance(value, str):
-                ok = lib.AddIpoptStrOption(prob, k, value.encode())
-            elif isinstance(value, (int, np.integer)) and not isinstance(value, bool):
-                # a whole number may be meant for a real-valued option (max_wall_time=60)
-                ok = lib.AddIpoptIntOption(prob, k, int(value)) or lib.AddIpoptNumOption(prob, k, float(value))
-            else:
-                ok = lib.AddIpoptNumOption(prob, k, float(value))
-            if not ok:
-                raise ValueError(f"ipopt_options: Ipopt rejects {key}={value!r} (unknown option or invalid value)")
+        rejected = _add_options(lib, prob, options)
+        if rejected:
+            raise ValueError(f"ipopt_options: Ipopt rejects {rejected[0]}={rejected[1]!r} (unknown option or invalid value)")
         lib.SetIntermediateCallback(prob, on_iteration)
         x = np.array(x0, dtype=float, copy=True)
         g, mult_g, z_l, z_u, obj = np.zeros(m), np.zeros(m), np.zeros(n), np.zeros(n), D(0.0)

@@ -30,8 +30,9 @@ from typing import Any, Callable, Mapping, Optional
 import numpy as np
 
 from . import _core, _ipopt
+from ._checks import finite_number, nonnegative_number, positive_int
 
-__all__ = ["solve", "DEFAULTS"]
+__all__ = ["solve", "check_options", "DEFAULTS"]
 
 DEFAULTS = {"tol": 1e-8, "constr_viol_tol": 1e-4, "dual_inf_tol": 1.0, "max_iter": 100,
             "acceptable_tol": 1e-6, "acceptable_iter": 15, "acceptable_constr_viol_tol": 1e-2,
@@ -40,6 +41,10 @@ DEFAULTS = {"tol": 1e-8, "constr_viol_tol": 1e-4, "dual_inf_tol": 1.0, "max_iter
             "diverging_iterates_tol": 1e20, "refine": 10, "max_step_halvings": 10}
 # The options above that are Ipopt's too (same meaning); "refine" and "max_step_halvings" are ours.
 IPOPT_NAMES = tuple(k for k in DEFAULTS if k not in ("refine", "max_step_halvings"))
+# The least value of each option, with Ipopt's bounds; > 0 where the option must be positive.
+_INTEGER_MINIMUM = {"max_iter": 0, "acceptable_iter": 0, "limited_memory_max_history": 0,
+                    "limited_memory_max_skipping": 1, "refine": 0, "max_step_halvings": 0}
+_REAL_NONNEGATIVE = ("nlp_scaling_min_value",)
 _MESSAGES = _ipopt.STATUS  # the same statuses, worded as Ipopt words them
 
 
@@ -95,6 +100,26 @@ class _Memory:
         return self.sigma, np.hstack([self.sigma * S, Y]), C_inv
 
 
+def check_options(options: Mapping[str, Any]) -> dict[str, Any]:
+    """The values of options named in DEFAULTS, checked as Ipopt checks them (integers with their least
+    value, finite reals that are > 0, or >= 0 for nlp_scaling_min_value); other keys pass unchanged.
+    Raises TypeError or ValueError naming the option."""
+    out = dict(options)
+    for key, value in options.items():
+        if key not in DEFAULTS:
+            continue
+        name = f"ipopt_options[{key!r}]"
+        if key in _INTEGER_MINIMUM:
+            out[key] = positive_int(value, name, minimum=_INTEGER_MINIMUM[key])
+        elif key in _REAL_NONNEGATIVE:
+            out[key] = nonnegative_number(value, name)
+        else:
+            out[key] = finite_number(value, name)
+            if out[key] <= 0:
+                raise ValueError(f"{name} must be > 0, got {out[key]}")
+    return out
+
+
 def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable[[np.ndarray], Mapping[str, Any]],
           x0: np.ndarray, options: Optional[Mapping[str, Any]] = None,
           intermediate: Optional[Callable[[int, float, float, float, np.ndarray], bool]] = None,
@@ -103,7 +128,7 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
     message) with Ipopt's status codes; −3 when the KKT solve fails); ``options`` are keys of
     :data:`DEFAULTS`; ``threads`` for the KKT factorization. Raises ValueError for an unknown option."""
     opts = dict(DEFAULTS)
-    for key, value in (options or {}).items():
+    for key, value in check_options(options or {}).items():
         if key not in DEFAULTS:
             raise ValueError(f"sqp option {key!r} is unknown; known: {sorted(DEFAULTS)}")
         opts[key] = value

@@ -1,6 +1,7 @@
 """Direct multiple shooting inverse dynamics: the Ipopt driver around the C++ NLP (design.md §4–5)."""
 from __future__ import annotations
 
+import math
 import os
 import sys
 import time
@@ -10,7 +11,7 @@ from typing import Any, Mapping, Optional
 import numpy as np
 
 from . import _core, _ipopt, _sqp
-from ._checks import finite_number, positive_int
+from ._checks import INT32_MAX, finite_number, physical_memory, positive_int, thread_count
 from .integrator import check_constraint_rank
 from .problem import InverseDynamicsProblem
 from .solution import Solution
@@ -66,6 +67,8 @@ def rigid_motion(problem: InverseDynamicsProblem, t: np.ndarray) -> RigidMotion:
 
 
 def _check_options(ipopt_options: Optional[Mapping[str, Any]]) -> dict[str, Any]:
+    if ipopt_options is not None and not isinstance(ipopt_options, Mapping):
+        raise TypeError(f"ipopt_options must be a mapping of option names to values, got {type(ipopt_options).__name__}")
     opts = dict(ipopt_options or {})
     for key, value in opts.items():
         if not isinstance(key, str):
@@ -75,6 +78,10 @@ def _check_options(ipopt_options: Optional[Mapping[str, Any]]) -> dict[str, Any]
                              f"{key}={_FIXED_OPTIONS[key]!r} works with this driver and the Ipopt build")
         if not isinstance(value, (str, int, float, np.integer, np.floating)) or isinstance(value, (bool, np.bool_)):
             raise TypeError(f"ipopt_options[{key!r}] must be a str, int or float")
+        if isinstance(value, (float, np.floating)) and np.isnan(value):
+            raise ValueError(f"ipopt_options[{key!r}] must be a number, got nan")
+    opts = _sqp.check_options(opts)  # the options the SQP shares, as Ipopt would check them
+    _ipopt.check_options(opts)       # all of them, before any work: the SQP's fallback is Ipopt
     return opts
 
 
@@ -97,7 +104,9 @@ def check_solver_args(rho_inf: Any, tol: Any, max_iter: Any, initial_guess: Any,
     max_iter = positive_int(max_iter, "max_iter", minimum=0)
     if initial_guess not in ("rigid", "rigid-zero-velocity"):
         raise ValueError(f"initial_guess must be 'rigid' or 'rigid-zero-velocity', got {initial_guess!r}")
-    return rho, tol, max_iter, _check_options(ipopt_options)
+    options = _check_options(ipopt_options)
+    max_iter = options.pop("max_iter", max_iter)  # as before: an ipopt_options entry wins
+    return rho, tol, max_iter, options
 
 
 def resolve_nlp_solver(nlp_solver: str, line_search: str, options: Mapping[str, Any]) -> str:
@@ -105,6 +114,34 @@ def resolve_nlp_solver(nlp_solver: str, line_search: str, options: Mapping[str, 
     if nlp_solver != "auto":
         return nlp_solver
     return "sqp" if line_search != "filter" and all(k in _SQP_SHARED for k in options) else "ipopt"
+
+
+def shooting_memory(model: Any, N: int, M: int) -> int:
+    """Bytes a DMS solve of N intervals of M steps needs, estimated from above: per interval the
+    workspace (the sensitivity matrices, r × (2r + 2s) each, and the (r + m)² start and iteration
+    matrices) and the Jacobian values with the SQP's copies and block factor; per step the dense
+    output. On the benchmark a whole solve's peak memory grew by 190 kB (N = 80) and 280 kB (N = 640)
+    per interval; this gives 266 kB per interval and 7 kB per step."""
+    r, m, s, ny = model.nq, model.n_constraints, model.n_inputs, model.n_outputs
+    nx = 2 * r + s
+    nnz_interval = (2 * r + ny + m) * 2 * nx
+    per_interval = 8 * (12 * r * (2 * r + 2 * s) + 8 * (r + m) ** 2 + 6 * nnz_interval)
+    return N * per_interval + N * M * 8 * 4 * (3 * r + m)
+
+
+def check_size(model: Any, N: Any, M: Any, method: str = "DMS") -> tuple[int, int]:
+    """N and M checked: integers >= 1 whose NLP fits the core's int indices and this machine's memory
+    (ValueError before anything is allocated)."""
+    N, M = positive_int(N, "N"), positive_int(M, "M")
+    nx = 2 * model.nq + model.n_inputs
+    if (N + 1) * nx > INT32_MAX or N * M > INT32_MAX:
+        raise ValueError(f"N = {N}, M = {M}: the NLP's {(N + 1) * nx} variables and {N * M} steps must stay "
+                         f"below 2^31 (the core's indices are C++ ints)")
+    need, have = shooting_memory(model, N, M), physical_memory()
+    if have and need > have:
+        raise ValueError(f"N = {N}, M = {M}: the {method} NLP needs about {need / 1e9:.3g} GB of memory, more than "
+                         f"this machine's {have / 1e9:.3g} GB")
+    return N, M
 
 
 def _warm_start_x(sol: Solution, t_nodes: np.ndarray, r: int, s: int) -> np.ndarray:
@@ -160,9 +197,10 @@ class _Driver:
 
 @dataclass
 class NLPRun:
-    """What run_nlp returns: the status (Ipopt's codes), x, objective and message, the driver of the
-    last attempt (history, iterates), the solver and options it used, and the evaluation time and
-    count over all attempts."""
+    """What run_nlp returns: the status (Ipopt's codes), x, objective (NaN where x was never evaluated
+    successfully) and message, the driver of the last attempt (its iterates), the solver and options
+    it used, and over all attempts the iterations, the history (each entry with its "attempt" and
+    "solver") and the evaluation time and count."""
 
     status: int
     x: np.ndarray
@@ -173,6 +211,8 @@ class NLPRun:
     settings: dict[str, Any]
     eval_time: float
     evaluations: int
+    iterations: int
+    history: list[dict[str, Any]]
 
 
 def run_nlp(nlp: Any, x0: np.ndarray, n_blocks: int, block: int, internal: np.ndarray, r: int, tol: float,
@@ -181,9 +221,11 @@ def run_nlp(nlp: Any, x0: np.ndarray, n_blocks: int, block: int, internal: np.nd
     """Ipopt or the SQP on an NLP object with evaluate(x, with_jacobian), jacobian_structure(),
     n_variables and n_constraints; x is n_blocks blocks of `block` values starting with q (r).
     ``line_search`` (see LINE_SEARCH): with "auto" a failed full-step solve is repeated from x0 with
-    Ipopt's filter. ``options`` are Ipopt's; the SQP takes those of _SQP_SHARED from them."""
+    Ipopt's filter. ``options`` are Ipopt's; the SQP takes those of _SQP_SHARED from them. ``max_iter``
+    bounds the iterations of all attempts together: a retry gets what the attempts before it left."""
     rows, cols = nlp.jacobian_structure()
     eval_time, evaluations, notes, message, status = 0.0, 0, [], "", 0
+    used, history = 0, []
     attempts = [("ipopt", extra) for extra in LINE_SEARCH[line_search]]
     if nlp_solver == "sqp":  # Ipopt takes over where the SQP fails: full steps (its same path), then the filter
         attempts = [("sqp", {})] + attempts
@@ -194,6 +236,8 @@ def run_nlp(nlp: Any, x0: np.ndarray, n_blocks: int, block: int, internal: np.nd
             continue  # the full-step iteration failed, not the SQP's linear algebra: Ipopt would retrace it
         if previous:
             what = "Ipopt (full steps)" if full_steps else "Ipopt's filter line search"
+            if used >= max_iter:
+                break  # max_iter bounds all attempts together: report the last one as it ended
             notes.append(f"{previous} failed ({message}); solved again with {what}")
             if progress:
                 print(f"{label}: {notes[-1]}", flush=True)
@@ -202,23 +246,30 @@ def run_nlp(nlp: Any, x0: np.ndarray, n_blocks: int, block: int, internal: np.nd
         if progress:
             print(banner + (", SQP" if solver == "sqp" else ", Ipopt"), flush=True)
         driver.t_start = time.perf_counter()
+        budget = max_iter - used
         if solver == "sqp":
-            settings = {"tol": tol, "constr_viol_tol": tol, "max_iter": max_iter,
-                        **{k: v for k, v in options.items() if k in _SQP_SHARED}}
+            settings = {"tol": tol, "constr_viol_tol": tol, "max_iter": budget,
+                        **{k: v for k, v in options.items() if k in _SQP_SHARED and k != "max_iter"}}
             status, x, f_opt, message = _sqp.solve(nlp.n_variables, nlp.n_constraints, rows, cols, driver.evaluate,
                                                    x0, settings, driver.intermediate, threads)
         else:
-            settings = {"sb": "yes", "print_level": 0, "tol": tol, "constr_viol_tol": tol, "max_iter": max_iter,
-                        **DEFAULT_IPOPT_OPTIONS, **extra, **_FIXED_OPTIONS, **options}
+            settings = {"sb": "yes", "print_level": 0, "tol": tol, "constr_viol_tol": tol,
+                        **DEFAULT_IPOPT_OPTIONS, **extra, **_FIXED_OPTIONS, **options, "max_iter": budget}
             status, x, f_opt, message = _ipopt.solve(nlp.n_variables, nlp.n_constraints, rows, cols,
                                                      driver.evaluate, x0, settings, driver.intermediate)
         if driver.failures:
             message += f" ({driver.failures} evaluations failed; last: {driver.last_failure})"
         eval_time, evaluations = eval_time + driver.eval_time, evaluations + driver.evaluations
+        attempt = len(notes)
+        history += [{**h, "attempt": attempt, "solver": solver} for h in driver.history]
+        used += int(driver.history[-1]["iteration"]) if driver.history else 0
         ran = solver
+        if driver.evaluations == driver.failures:
+            f_opt = math.nan  # no successful evaluation: no objective value to report
         if status in (0, 1):
             break
-    return NLPRun(status, x, f_opt, "; ".join([*notes, message]), driver, ran, settings, eval_time, evaluations)
+    return NLPRun(status, x, f_opt, "; ".join([*notes, message]), driver, ran, settings, eval_time, evaluations,
+                  used, history)
 
 
 def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf: float = 0.8,
@@ -247,11 +298,11 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     """
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")
-    N, M = positive_int(N, "N"), positive_int(M, "M")
+    N, M = check_size(problem.model, N, M)
     rho, tol, max_iter, options = check_solver_args(rho_inf, tol, max_iter, initial_guess, ipopt_options,
                                                     line_search, nlp_solver)
     nlp_solver = resolve_nlp_solver(nlp_solver, line_search, options)
-    threads = default_threads() if threads is None else positive_int(threads, "threads")
+    threads = default_threads() if threads is None else thread_count(threads)
     newton_tol = finite_number(newton_tol, "newton_tol")
     if newton_tol <= 0:
         raise ValueError("newton_tol must be > 0")
@@ -296,14 +347,14 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     total = time.perf_counter() - t_total
     timings = {"total": total, "evaluation": run.eval_time, "initial_guess": t_guess, "dense": t_dense,
                "solver": max(0.0, total - run.eval_time - t_guess - t_dense), "evaluations": run.evaluations}
-    iterations = int(driver.history[-1]["iteration"]) if driver.history else 0
+    iterations = run.iterations
     iterates = np.array(driver.iterates) if driver.iterates else np.zeros((0, N + 1))
     sol = Solution(model=model, method="dms", t_nodes=t_nodes, q_nodes=X[:, :r].copy(), v_nodes=X[:, r:2 * r].copy(),
                    u_nodes=X[:, 2 * r:].copy(), t=t, q=dense["q"], v=dense["v"], u=u_dense, lam=dense["lam"], y=y,
                    y_desired=problem.trajectory(t), y_desired_nodes=Y_nodes,
                    internal_coefficients=problem.internal, internal_name=problem.internal_name, success=success,
                    status=run.status, message=message, iterations=iterations, objective=run.objective,
-                   history=driver.history, internal_iterates=iterates, timings=timings,
+                   history=run.history, internal_iterates=iterates, timings=timings,
                    settings={"N": N, "M": M, "rho_inf": rho, "threads": threads, "tol": tol, "max_iter": max_iter,
                              "initial_guess": "warm_start" if warm_start is not None else initial_guess,
                              "newton_tol": newton_tol, "line_search": line_search, "nlp_solver": run.nlp_solver,

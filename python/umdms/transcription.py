@@ -13,10 +13,10 @@ from typing import Any, Mapping, Optional
 import numpy as np
 
 from . import _core
-from ._checks import positive_int
+from ._checks import thread_count
 from .integrator import check_constraint_rank
 from .problem import InverseDynamicsProblem
-from .shooting import check_solver_args, default_threads, resolve_nlp_solver, rigid_motion, run_nlp
+from .shooting import check_size, check_solver_args, default_threads, resolve_nlp_solver, rigid_motion, run_nlp
 from .solution import Solution
 
 __all__ = ["solve_dt", "DT_IPOPT_OPTIONS", "dt_termination"]
@@ -62,11 +62,11 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
     """
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")
-    N = positive_int(N, "N")
+    N, _ = check_size(problem.model, N, 1, "DT")  # an upper estimate for DT's N steps
     rho, tol, max_iter, options = check_solver_args(rho_inf, tol, max_iter, initial_guess, ipopt_options,
                                                     line_search, nlp_solver)
     nlp_solver = resolve_nlp_solver(nlp_solver, line_search, options)  # DT's own Ipopt options do not count
-    threads = default_threads() if threads is None else positive_int(threads, "threads")
+    threads = default_threads() if threads is None else thread_count(threads)
 
     t_total = time.perf_counter()
     model = problem.model
@@ -101,13 +101,13 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
     total = time.perf_counter() - t_total
     timings = {"total": total, "evaluation": run.eval_time, "initial_guess": t_guess, "dense": 0.0,
                "solver": max(0.0, total - run.eval_time - t_guess), "evaluations": run.evaluations}
-    iterations = int(driver.history[-1]["iteration"]) if driver.history else 0
+    iterations = run.iterations
     iterates = np.array(driver.iterates) if driver.iterates else np.zeros((0, N + 1))
     sol = Solution(model=model, method="dt", t_nodes=t, q_nodes=q.copy(), v_nodes=vv.copy(), u_nodes=u.copy(), t=t,
                    q=q.copy(), v=vv.copy(), u=u.copy(), lam=lam.copy(), y=y, y_desired=Y, y_desired_nodes=Y,
                    internal_coefficients=problem.internal, internal_name=problem.internal_name, success=success,
                    status=run.status, message=run.message, iterations=iterations, objective=run.objective,
-                   history=driver.history,
+                   history=run.history,
                    internal_iterates=iterates, timings=timings,
                    settings={"N": N, "M": 1, "rho_inf": rho, "tol": tol, "max_iter": max_iter, "h": h,
                              "initial_guess": initial_guess, "line_search": line_search, "t0": problem.t0,
