@@ -51,10 +51,19 @@ def test_solve_with_ipopt_on_request(tmp_path, capsys):
     assert "(Ipopt 0: Optimal solution found.)" in capsys.readouterr().out
 
 
-def test_solve_rejects_bad_arguments(capsys):
+def test_solve_rejects_bad_arguments(capsys, monkeypatch):
     import pytest
+
+    import umdms.shooting
 
     with pytest.raises(SystemExit) as info:
         main(["solve", "cart-three-arms", "--N", "0", "--quiet"])
     assert info.value.code == 2
-    assert "N must be >= 1" in capsys.readouterr().err
+    assert "--N must be >= 1" in capsys.readouterr().err  # the flag, not solve_dms's argument name
+    def no_solve(*args, **kwargs):
+        raise AssertionError("the solve ran before the output folder was checked")
+
+    monkeypatch.setattr(umdms.shooting, "solve_dms", no_solve)
+    with pytest.raises(SystemExit) as info:
+        main(["solve", "cart-three-arms", "--out", "/proc/umdms-out", "--quiet"])
+    assert info.value.code == 2 and "--out /proc/umdms-out: cannot create the folder" in capsys.readouterr().err

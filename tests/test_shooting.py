@@ -192,6 +192,24 @@ def test_save_load_round_trip(solution, tmp_path):
         umdms.load(tmp_path / "other.npz")
 
 
+def test_damaged_files_and_unwritable_paths_are_named(solution, tmp_path):
+    good = solution.save(tmp_path / "good.npz").read_bytes()
+    (tmp_path / "cut.npz").write_bytes(good[: len(good) // 2])  # a truncated copy
+    with pytest.raises(ValueError, match=r"cut\.npz: not a umdms solution file, or a damaged one"):
+        umdms.load(tmp_path / "cut.npz")
+    with np.load(tmp_path / "good.npz") as z:  # the same file without its dense q
+        np.savez(tmp_path / "no_q.npz", **{k: z[k] for k in z.files if k != "q"})
+    with pytest.raises(ValueError, match=r"no_q\.npz: .*missing q"):
+        umdms.load(tmp_path / "no_q.npz")
+    with pytest.raises(ValueError, match=r"the folder .*nope does not exist"):
+        solution.save(tmp_path / "nope" / "sol.npz")
+    with pytest.raises(ValueError, match="it is a folder"):
+        solution.save(tmp_path)
+    with pytest.raises(OSError, match="cannot write /proc/sol.npz"):
+        solution.save("/proc/sol.npz")  # the system refuses: the error names the path given, not a temp file
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cut.npz", "good.npz", "no_q.npz"]
+
+
 def test_progress_prints_one_line_per_iteration(capsys):
     sol = umdms.solve_dms(PROBLEM, N=20, M=5, threads=1, progress=True)
     out = capsys.readouterr().out

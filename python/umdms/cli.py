@@ -4,13 +4,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from . import examples
-from ._io import atomic_write
+from ._io import atomic_write, check_writable
 from .statics import zero_dynamics_poles
 
 EXAMPLES = ("cart-three-arms",)
@@ -42,12 +43,16 @@ def _solve(args: argparse.Namespace) -> int:
     from .plots import save_plots
     from .shooting import solve_dms
 
+    out = Path(args.out)
+    try:  # before the solve: a folder that cannot be written is found at once, not after the work
+        out.mkdir(parents=True, exist_ok=True)
+        check_writable(out / "solution.npz")
+    except OSError as exc:
+        raise ValueError(f"--out {args.out}: cannot create the folder ({exc.strerror or exc})") from exc
     problem = examples.cart_three_arms_problem()
     sol = solve_dms(problem, N=args.N, M=args.M, rho_inf=args.rho_inf, threads=args.threads, tol=args.tol,
                     max_iter=args.max_iter, progress=not args.quiet, line_search=args.line_search,
                     nlp_solver=args.nlp_solver)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     sol.save(out / "solution.npz")
     summary = sol.summary()
     _write_json(out / "summary.json", summary)
@@ -64,6 +69,13 @@ def _solve(args: argparse.Namespace) -> int:
     print(f"output error: nodes {err['nodes_max']:.2e} m, dense {err['dense_max']:.2e} m")
     print(f"wrote {out / 'solution.npz'}, {out / 'summary.json'}, " + ", ".join(str(p) for p in pngs))
     return 0 if sol.success else 1
+
+
+def _flag_names(message: str) -> str:
+    """An error of solve_dms in the words of the command line: ``rho_inf`` → ``--rho-inf``."""
+    for name in ("rho_inf", "max_iter", "threads", "tol", "N", "M"):
+        message = re.sub(rf"(?<![\w\-'\[]){name}(?= must| =)", "--" + name.replace("_", "-"), message)
+    return message
 
 
 def _write_json(path: Path, data: dict) -> None:
@@ -106,7 +118,10 @@ def main(argv: list[str] | None = None) -> int:
         try:
             return _solve(args)
         except (ValueError, TypeError) as exc:
-            parser.error(str(exc))
+            solve.error(_flag_names(str(exc)))
+        except OSError as exc:  # the system refused a write after the solve (disk full, permissions)
+            print(f"umdms solve: {exc}", file=sys.stderr)
+            return 1
     return 2  # pragma: no cover - argparse rejects unknown commands
 
 

@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass, field, fields
+import zipfile
+from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -101,13 +102,29 @@ class Solution:
 
 
 def load(path: str | os.PathLike) -> Solution:
-    """Read a solution written by :meth:`Solution.save`."""
-    with np.load(path, allow_pickle=False) as z:
-        if "metadata" not in z.files:
-            raise ValueError(f"{path}: not a umdms solution file (no metadata)")
-        meta = json.loads(str(z["metadata"]))
-        if meta.get("format") != _FORMAT:
-            raise ValueError(f"{path}: unknown format {meta.get('format')!r}")
-        arrays = {name: z[name] for name in _ARRAYS}
-    kw = {f.name: meta[f.name] for f in fields(Solution) if f.name in meta and f.name != "model"}
-    return Solution(model=Model.from_spec(meta["model"]), **kw, **arrays)
+    """Read a solution written by :meth:`Solution.save`. Raises FileNotFoundError for a missing file
+    and ValueError, naming the file, for one that is not a complete umdms solution."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"path must be a str or os.PathLike, got {type(path).__name__}")
+    try:
+        with open(path, "rb") as fh:  # our handle, closed on any error (np.load's own leaks on a bad zip)
+            z = np.load(fh, allow_pickle=False)
+            if not hasattr(z, "files"):
+                raise ValueError("a single array, not an .npz archive")
+            if "metadata" not in z.files:
+                raise ValueError("no metadata")
+            meta = json.loads(str(z["metadata"]))
+            if not isinstance(meta, dict) or meta.get("format") != _FORMAT:
+                raise ValueError(f"unknown format {meta.get('format') if isinstance(meta, dict) else None!r}")
+            missing = [name for name in _ARRAYS if name not in z.files]
+            missing += [f.name for f in fields(Solution) if f.name not in meta and f.name not in _ARRAYS
+                        and f.default is MISSING and f.default_factory is MISSING]
+            if missing:
+                raise ValueError(f"missing {', '.join(missing)}")
+            arrays = {name: z[name] for name in _ARRAYS}
+        kw = {f.name: meta[f.name] for f in fields(Solution) if f.name in meta and f.name != "model"}
+        return Solution(model=Model.from_spec(meta["model"]), **kw, **arrays)
+    except (FileNotFoundError, IsADirectoryError, PermissionError):
+        raise
+    except (ValueError, TypeError, KeyError, OSError, zipfile.BadZipFile, EOFError) as exc:
+        raise ValueError(f"{path}: not a umdms solution file, or a damaged one ({exc})") from exc
