@@ -7,6 +7,7 @@ import pytest
 import umdms
 from umdms import _core, fixed
 from umdms.examples import cart_three_arms
+from umdms.plots import save_plots
 
 
 def builder():
@@ -145,3 +146,63 @@ def test_spec_with_an_unknown_call():
         umdms.Model.from_spec({"name": "x", "calls": [["rm_everything", {}]]})
     with pytest.raises(TypeError, match="spec must be a mapping"):
         umdms.Model.from_spec([1, 2])
+
+
+def _pendulum_on_cart_with_a_grounded_output() -> umdms.Model:
+    """The output is the cart's y, which is fixed to ground: no input moves it, matrix (27) is singular."""
+    b = umdms.ModelBuilder("grounded_output")
+    b.add_node("cart", x=0.0, y=fixed(0.0), theta=fixed(0.0))
+    b.add_node("arm", x=0.0, y=0.0, theta=-np.pi / 2)
+    b.add_point_mass("cart", mass=2.0)
+    b.add_rigid_body("arm", mass=1.0, com=(0.5, 0.0), inertia=1 / 12)
+    b.add_hinge("cart", "arm")
+    b.add_force_input("cart", "x", name="F")
+    b.add_coordinate_output("cart", "y", name="cart_y")
+    return b.build()
+
+
+def test_an_equilibrium_where_no_input_moves_the_output_is_refused():
+    # y = y_d holds from the start, so Newton takes no step; the singular (27) must still be seen
+    with pytest.raises(ValueError, match=r"matrix \(27\) .* singular at the equilibrium"):
+        umdms.static_equilibrium(_pendulum_on_cart_with_a_grounded_output(), [0.0])
+
+
+def test_wrong_types_name_the_argument():
+    model = cart_three_arms()
+    arc = umdms.trajectory.CircularArc((0.0, 1.0), 0.5, 0.0, np.pi)
+    law = umdms.trajectory.RestToRest(0.2, 1.7)
+    cases = [
+        (TypeError, "model must be a umdms.Model", lambda: umdms.simulate(None, [0.0], [0.0], 0.0, 1.0, 0.1)),
+        (TypeError, "model must be a umdms.Model",
+         lambda: umdms.interval_map("model", [0.0], [0.0], [], [], 0.0, 0.1, 2)),
+        (TypeError, "model must be a umdms.Model", lambda: umdms.zero_dynamics(None, [0.0])),
+        (TypeError, "eq must be a umdms.Equilibrium", lambda: umdms.equilibrium_rate(model, None, [0.0] * 3)),
+        (TypeError, "path must be a path such as CircularArc", lambda: umdms.trajectory.PathTrajectory(None, law)),
+        (TypeError, r"path must be .*\(the arguments are \(path, time_law\)\)",
+         lambda: umdms.trajectory.PathTrajectory(law, arc)),
+        (TypeError, "time_law must be a time law", lambda: umdms.trajectory.PathTrajectory(arc, "law")),
+        (TypeError, "value must be an array of real numbers", lambda: umdms.trajectory.Constant(None)),
+        (TypeError, "y must be an array of real numbers", lambda: umdms.trajectory.Sampled([0, 1], ["a", "b"])),
+        (TypeError, "coefficients must be an array of real numbers", lambda: umdms.objective.internal(None)),
+        (TypeError, r"coefficients\['theta8'\] must be a real number",
+         lambda: umdms.objective.internal({"theta8": "1"})),
+        (TypeError, "inputs weight must be an array of real numbers", lambda: umdms.objective.inputs("a")),
+        (TypeError, "objective must be a Term",
+         lambda: umdms.InverseDynamicsProblem(model, umdms.trajectory.Constant([0.0] * 3), 0.0, 1.0, None)),
+        (TypeError, "sol must be a umdms.Solution", lambda: save_plots(None, "unused")),
+        (ValueError, "each call must be", lambda: umdms.Model.from_spec({"calls": [["add_node", 5]]})),
+        (ValueError, r"spec: call 'add_node' with .*name", lambda: umdms.Model.from_spec({"calls": [["add_node", {}]]})),
+        (ValueError, "fixed value must be finite", lambda: umdms.Fixed(float("nan"))),
+    ]
+    for error, match, call in cases:
+        with pytest.raises(error, match=match):
+            call()
+
+
+def test_plots_stay_in_their_folder(tmp_path):
+    from umdms.examples import cart_three_arms_problem
+
+    sol = umdms.solve_dms(cart_three_arms_problem(), N=10, M=2, threads=1, max_iter=0, progress=False)
+    with pytest.raises(ValueError, match="prefix must be a plain file-name part"):
+        save_plots(sol, tmp_path / "plots", prefix="../escape")
+    assert not list(tmp_path.glob("*.png"))

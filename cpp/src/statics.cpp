@@ -130,6 +130,15 @@ EquilibriumResult solve_static_equilibrium(const Model& model, ModelData& d, con
   const Vec lu = BA.completeOrthogonalDecomposition().solve(-d.g);
   lam = lu.head(m);
   u = lu.tail(nu);
+  auto matrix27 = [&]() -> const Mat& {  // at the state of the last assemble(..., true)
+    S.setZero();
+    S.topLeftCorner(r, r) = d.Kt;
+    S.block(0, r, r, m) = d.B.transpose();
+    S.block(0, r + m, r, nu) = -A;
+    S.block(r, 0, m, r) = d.B;
+    S.block(r + m, 0, ny, r) = d.D;
+    return S;
+  };
   double res = assemble(out.q, lam, u, true);
   for (int it = 0; it < s.max_iter; ++it, ++out.iterations) {
     out.residual = res;
@@ -138,13 +147,7 @@ EquilibriumResult solve_static_equilibrium(const Model& model, ModelData& d, con
       out.converged = true;
       break;
     }
-    S.setZero();
-    S.topLeftCorner(r, r) = d.Kt;
-    S.block(0, r, r, m) = d.B.transpose();
-    S.block(0, r + m, r, nu) = -A;
-    S.block(r, 0, m, r) = d.B;
-    S.block(r + m, 0, ny, r) = d.D;
-    const Eigen::PartialPivLU<Mat> lu_S(S);
+    const Eigen::PartialPivLU<Mat> lu_S(matrix27());
     if (!(lu_S.rcond() > kSingular)) {
       out.message = "matrix (27) [K_t B^T -A; B 0 0; D 0 0] is singular at this configuration";
       break;
@@ -169,6 +172,13 @@ EquilibriumResult solve_static_equilibrium(const Model& model, ModelData& d, con
   out.u = u;
   out.residual = res;
   out.converged = std::isfinite(res) && res <= s.tol;
+  // A residual already within tol leaves Newton no step to find a singular (27): a configuration where
+  // the inputs are not determined (an output that no input moves) must not pass as an equilibrium.
+  if (out.converged && !(Eigen::PartialPivLU<Mat>(matrix27()).rcond() > kSingular)) {
+    out.converged = false;
+    out.message = "matrix (27) [K_t B^T -A; B 0 0; D 0 0] is singular at the equilibrium: the inputs are not "
+                  "determined there (an output that no input moves, or a redundant one)";
+  }
   if (!out.converged && out.message.empty())
     out.message = "static equilibrium did not converge: scaled residual " + sci(res) + " after " +
                   std::to_string(out.iterations) + " iterations";

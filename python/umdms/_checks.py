@@ -61,12 +61,31 @@ def physical_memory() -> int:
         return 0
 
 
+def real_array(x: Any, name: str) -> np.ndarray:
+    """x as a float64 array; TypeError naming the argument for None, strings or other non-numbers."""
+    try:
+        arr = np.asarray(x)
+    except (TypeError, ValueError):  # ragged nesting
+        raise TypeError(f"{name} must be an array of real numbers (or one number), got {type(x).__name__}") from None
+    if arr.dtype.kind not in "iuf" or arr.dtype == np.bool_:
+        raise TypeError(f"{name} must be an array of real numbers (or one number), got {type(x).__name__}"
+                        + (f" of {arr.dtype}" if arr.dtype.kind not in "O" else ""))
+    return arr.astype(np.float64)
+
+
+def check_model(model: Any, name: str = "model") -> Any:
+    """model, if it is a umdms.Model; TypeError otherwise."""
+    from .model import Model  # here: model.py imports this module
+
+    if not isinstance(model, Model):
+        raise TypeError(f"{name} must be a umdms.Model (ModelBuilder.build(), umdms.examples), "
+                        f"got {type(model).__name__}")
+    return model
+
+
 def as_array(x: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
     """float64 C-contiguous copy of x with exactly `shape`, all finite."""
-    try:
-        arr = np.array(x, dtype=np.float64, copy=True)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be an array of real numbers") from None
+    arr = np.array(real_array(x, name), dtype=np.float64, copy=True)
     if arr.shape != shape:
         raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):

@@ -12,7 +12,7 @@ from typing import Any, Callable, Optional, Union
 import numpy as np
 
 from . import _core
-from ._checks import as_array, as_vector, finite_number, positive_int
+from ._checks import as_array, as_vector, check_model, finite_number, positive_int
 from .model import Model
 
 __all__ = ["IntegrationError", "SimulationResult", "IntervalMap", "simulate", "interval_map", "project_state",
@@ -119,6 +119,7 @@ def _check_consistent(model: Model, q0: np.ndarray, v0: np.ndarray, tol: float) 
 def project_state(model: Model, q: Any, v: Any, *, tol: float = 1e-12, max_iter: int = 50
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Mass-orthogonal projection of (q, v) onto Φ(q) = 0 and B(q) v = 0 (paper section 4)."""
+    check_model(model)
     qq, vv, ok, msg = _core.project_state(model.core, as_vector(q, model.nq, "q"), as_vector(v, model.nq, "v"),
                                           _positive(tol, "tol"), positive_int(max_iter, "max_iter"))
     if not ok:
@@ -138,6 +139,7 @@ def simulate(model: Model, q0: Any, v0: Any, t0: float, tf: float, h: float, inp
     :class:`IntegrationError` naming the step.
     """
     t0, tf, h = finite_number(t0, "t0"), finite_number(tf, "tf"), _positive(h, "h")
+    check_model(model)
     q0, v0 = as_vector(q0, model.nq, "q0"), as_vector(v0, model.nq, "v0")
     rho, tol, max_iter = _rho(rho_inf), _positive(tol, "tol"), positive_int(max_iter, "max_iter")
     n = _steps(t0, tf, h)
@@ -178,6 +180,7 @@ def interval_map(model: Model, q0: Any, v0: Any, u0: Any, u1: Any, t0: float, h:
     The derivative is that of the discrete scheme (direct differentiation), exact to the Newton
     tolerance. (q0, v0) need not be consistent: the NLP moves them freely.
     """
+    check_model(model)
     r, s = model.nq, model.n_inputs
     check_constraint_rank(model, as_vector(q0, r, "q0"))
     out = _core.shooting_interval(model.core, as_vector(q0, r, "q0"), as_vector(v0, r, "v0"),

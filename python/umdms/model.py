@@ -42,6 +42,9 @@ class Fixed:
 
     value: float
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "value", finite_number(self.value, "fixed value"))
+
 
 def fixed(value: float = 0.0) -> Fixed:
     """Mark a nodal coordinate as fixed to ground at ``value``."""
@@ -456,26 +459,33 @@ class Model:
         if not isinstance(spec, Mapping) or "calls" not in spec:
             raise TypeError("spec must be a mapping with 'name' and 'calls' (from Model.spec())")
         b = ModelBuilder(spec.get("name", "model"))
-        for kind, kw in spec["calls"]:
+        for call in spec["calls"]:
+            if not (isinstance(call, (list, tuple)) and len(call) == 2 and isinstance(call[0], str)
+                    and isinstance(call[1], Mapping)):
+                raise ValueError(f"spec: each call must be [name, {{arguments}}], got {call!r}")
+            kind, kw = call
             if not kind.startswith(("add_", "set_")) or not hasattr(b, kind):
                 raise ValueError(f"spec: unknown call {kind!r}")
-            kw = {k: (Fixed(v["fixed"]) if isinstance(v, Mapping) and "fixed" in v else v) for k, v in kw.items()}
-            if kind == "add_node":
-                name = kw.pop("name")
-                b.add_node(name, **kw)
-            elif kind in ("add_force_input", "add_fixed_coordinate", "add_coordinate_output"):
-                node, axis = kw.pop("node"), kw.pop("axis")
-                getattr(b, kind)(node, axis, **kw)
-            elif kind in ("add_hinge", "add_rotational_spring", "add_translational_spring"):
-                a, bb = kw.pop("a"), kw.pop("b")
-                getattr(b, kind)(a, bb, **kw)
-            elif kind == "set_gravity":
-                b.set_gravity(kw["gravity"])
-            elif kind == "add_linear_output":
-                b.add_linear_output({coordinate_name(n, a): w for n, a, w in kw["terms"]}, name=kw["name"])
-            else:
-                node = kw.pop("node")
-                getattr(b, kind)(node, **kw)
+            try:
+                kw = {k: (Fixed(v["fixed"]) if isinstance(v, Mapping) and "fixed" in v else v) for k, v in kw.items()}
+                if kind == "add_node":
+                    name = kw.pop("name")
+                    b.add_node(name, **kw)
+                elif kind in ("add_force_input", "add_fixed_coordinate", "add_coordinate_output"):
+                    node, axis = kw.pop("node"), kw.pop("axis")
+                    getattr(b, kind)(node, axis, **kw)
+                elif kind in ("add_hinge", "add_rotational_spring", "add_translational_spring"):
+                    a, bb = kw.pop("a"), kw.pop("b")
+                    getattr(b, kind)(a, bb, **kw)
+                elif kind == "set_gravity":
+                    b.set_gravity(kw["gravity"])
+                elif kind == "add_linear_output":
+                    b.add_linear_output({coordinate_name(n, a): w for n, a, w in kw["terms"]}, name=kw["name"])
+                else:
+                    node = kw.pop("node")
+                    getattr(b, kind)(node, **kw)
+            except (KeyError, TypeError) as exc:  # a call with missing or unknown arguments
+                raise ValueError(f"spec: call {kind!r} with {kw!r}: {exc}") from None
         return b.build()
 
     def __repr__(self) -> str:

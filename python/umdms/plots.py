@@ -10,6 +10,7 @@ from typing import Any, Optional
 import numpy as np
 from matplotlib.figure import Figure
 
+from ._checks import positive_int
 from ._io import atomic_write
 from .solution import Solution
 
@@ -79,7 +80,13 @@ def plot_summary(sol: Solution) -> Figure:
 
 
 def save_plots(sol: Solution, directory: str | os.PathLike, dpi: int = 120, prefix: Optional[str] = None) -> list[Path]:
-    """Write summary, output_error, phase and inputs PNGs into ``directory``; returns the paths."""
+    """Write summary, output_error, phase and inputs PNGs into ``directory``; returns the paths.
+    ``prefix`` (a plain file-name part, no folders) starts each file name."""
+    if not isinstance(sol, Solution):
+        raise TypeError(f"sol must be a umdms.Solution, got {type(sol).__name__}")
+    if prefix is not None and (not isinstance(prefix, str) or Path(prefix).name != prefix or prefix in (".", "..")):
+        raise ValueError(f"prefix must be a plain file-name part without folders, got {prefix!r}")
+    dpi = positive_int(dpi, "dpi")
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
     pre = f"{prefix}_" if prefix else ""

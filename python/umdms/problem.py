@@ -17,7 +17,7 @@ from typing import Any, Mapping, Sequence, Union
 
 import numpy as np
 
-from ._checks import as_array, finite_number
+from ._checks import as_array, finite_number, real_array
 from .model import Model
 from .trajectory import Trajectory
 
@@ -50,23 +50,39 @@ def _weight(w: Any) -> float:
     return w
 
 
+def _coefficients(c: Any) -> Coefficients:
+    """c as given, if it has the form of coefficients: a mapping of coordinate names to real numbers or
+    an array of real numbers (its length is checked against the model by the problem)."""
+    if isinstance(c, Mapping):
+        for name, value in c.items():
+            if not isinstance(name, str):
+                raise TypeError(f"coefficients: keys must be coordinate names (str), got {type(name).__name__}")
+            finite_number(value, f"coefficients[{name!r}]")
+        return c
+    arr = real_array(c, "coefficients")
+    if arr.ndim != 1 or not np.all(np.isfinite(arr)):
+        raise ValueError("coefficients must be a mapping {coordinate name: number} or a finite 1-D array")
+    return c
+
+
 def internal(coefficients: Coefficients, weight: float = 1.0) -> Term:
     """(cᵀq)²; coefficients by coordinate name ({'theta8': 1, 'theta5': -1}) or as an array (r,)."""
-    return Term("internal", coefficients, _weight(weight))
+    return Term("internal", _coefficients(coefficients), _weight(weight))
 
 
 def internal_deviation(coefficients: Coefficients, weight: float = 1.0) -> Term:
     """(cᵀ(q − q_e(t)))² with q_e the equilibrium (rigid) motion along the trajectory."""
-    return Term("internal_deviation", coefficients, _weight(weight), relative_to_equilibrium=True)
+    return Term("internal_deviation", _coefficients(coefficients), _weight(weight), relative_to_equilibrium=True)
 
 
 def internal_rate(coefficients: Coefficients, weight: float = 1.0) -> Term:
     """(cᵀq̇)²."""
-    return Term("internal_rate", coefficients, _weight(weight))
+    return Term("internal_rate", _coefficients(coefficients), _weight(weight))
 
 
 def inputs(weight: Union[float, Sequence[float], np.ndarray] = 1.0) -> Term:
     """uᵀWu with W = weight·I (a number), diag(weight) (a vector) or a symmetric PSD matrix."""
+    real_array(weight, "inputs weight")
     return Term("inputs", None, 1.0, input_vector=weight)
 
 
@@ -110,7 +126,8 @@ class InverseDynamicsProblem:
         self.t0, self.tf = finite_number(t0, "t0"), finite_number(tf, "tf")
         if not self.t0 < self.tf:
             raise ValueError(f"t0 must be < tf, got t0 = {self.t0}, tf = {self.tf}")
-        terms = [objective] if isinstance(objective, Term) else list(objective)
+        terms = [objective] if isinstance(objective, Term) else list(objective) if isinstance(objective, (list, tuple)) \
+            else []
         if not terms or not all(isinstance(t, Term) for t in terms):
             raise TypeError("objective must be a Term or a non-empty list of Terms (umdms.problem.internal, ...)")
         self.model, self.trajectory, self.terms = model, trajectory, terms
@@ -123,11 +140,13 @@ class InverseDynamicsProblem:
             first = next((t for t in terms if t.coefficients is not None), None)
             internal = first.coefficients if first is not None else np.zeros(model.nq)
         self.internal = coefficient_vector(model, internal, "internal")
+        if not isinstance(internal_name, str):
+            raise TypeError(f"internal_name must be a str, got {type(internal_name).__name__}")
         self.internal_name = internal_name
 
     def _input_matrix(self, w: Any) -> np.ndarray:
         s = self.model.n_inputs
-        arr = np.asarray(w, dtype=float)
+        arr = real_array(w, "inputs weight")
         if arr.ndim == 0:
             W = finite_number(float(arr), "inputs weight") * np.eye(s)
         elif arr.ndim == 1:

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from ._checks import as_vector, finite_number, positive_int
+from ._checks import as_vector, check_model, finite_number, positive_int
 from .model import Model
 
 __all__ = ["solve_kinematics", "static_equilibrium", "equilibrium_rate", "Equilibrium", "ZeroDynamics",
@@ -29,6 +29,7 @@ def solve_kinematics(model: Model, y_d: Any, q_guess: Any = None, *, tol: float 
     system), the least-norm steps keep the unconstrained motion close to the guess.
     Raises ValueError when the target is out of reach (the iteration stalls with a residual).
     """
+    check_model(model)
     y_d = as_vector(y_d, model.n_outputs, "y_d")
     q0 = model.q_ref if q_guess is None else as_vector(q_guess, model.nq, "q_guess")
     res = _core.solve_kinematics(model.core, y_d, q0, _tol(tol), positive_int(max_iter, "max_iter"))
@@ -52,8 +53,10 @@ def static_equilibrium(model: Model, y_d: Any, t: float = 0.0, q_guess: Any = No
                        max_iter: int = 100) -> Equilibrium:
     """Rigid-motion equilibrium with the outputs at ``y_d``: g(q, 0, t) + Bᵀλ − A u = 0, Φ = 0, y = y_d.
 
-    Needs as many outputs as inputs. Raises ValueError if the target is unreachable or Newton fails.
+    Needs as many outputs as inputs. Raises ValueError if the target is unreachable, Newton fails or
+    matrix (27) is singular there (the inputs would not be determined).
     """
+    check_model(model)
     if model.n_outputs != model.n_inputs:
         raise ValueError(f"model: static equilibrium needs n_outputs == n_inputs, got {model.n_outputs} "
                          f"outputs and {model.n_inputs} inputs")
@@ -69,6 +72,9 @@ def static_equilibrium(model: Model, y_d: Any, t: float = 0.0, q_guess: Any = No
 def equilibrium_rate(model: Model, eq: Equilibrium, y_d_dot: Any, t: float = 0.0
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(q̇_e (r,), λ̇ (m,), u̇ (s,)) of the equilibrium motion for ẏ_d (n_y,): eqs. (30–32)."""
+    check_model(model)
+    if not isinstance(eq, Equilibrium):
+        raise TypeError(f"eq must be a umdms.Equilibrium (from static_equilibrium), got {type(eq).__name__}")
     rate = _core.equilibrium_rate(model.core, as_vector(eq.q, model.nq, "eq.q"),
                                   as_vector(eq.lam, model.n_constraints, "eq.lam"),
                                   as_vector(y_d_dot, model.n_outputs, "y_d_dot"), finite_number(t, "t"))
@@ -98,6 +104,7 @@ class ZeroDynamics:
 
 def zero_dynamics(model: Model, q: Any, t: float = 0.0) -> ZeroDynamics:
     """Linearized zero dynamics (outputs fixed) at the rest configuration ``q`` (r,)."""
+    check_model(model)
     z = _core.zero_dynamics(model.core, as_vector(q, model.nq, "q"), finite_number(t, "t"), 1e-8)
     if not z.ok:
         raise ValueError(f"q: {z.message}")

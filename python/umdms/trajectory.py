@@ -13,7 +13,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ._checks import as_array, finite_number
+from ._checks import as_array, finite_number, real_array
 
 __all__ = ["Trajectory", "Constant", "RestToRest", "CircularArc", "PathTrajectory", "Sampled", "Stack"]
 
@@ -42,7 +42,7 @@ class Constant(Trajectory):
     """Outputs held at ``value`` (rest)."""
 
     def __init__(self, value: Sequence[float]) -> None:
-        v = np.atleast_1d(np.asarray(value, dtype=float))
+        v = np.atleast_1d(real_array(value, "value"))
         self.value = as_array(v, (v.size,), "value")
         self.n_outputs = self.value.size
 
@@ -94,6 +94,13 @@ class PathTrajectory(Trajectory):
     """y_d(t) = p(σ(t)) for a path p (callable σ → p, p', p'' of shape (K, n)) and a time law σ(t)."""
 
     def __init__(self, path: Any, time_law: Any) -> None:
+        if not callable(path) or not hasattr(path, "n_outputs"):
+            hint = " (the arguments are (path, time_law))" if hasattr(time_law, "n_outputs") else ""
+            raise TypeError("path must be a path such as CircularArc: callable σ → (p, p', p''), with n_outputs, "
+                            f"got {type(path).__name__}{hint}")
+        if not callable(time_law) or hasattr(time_law, "n_outputs"):
+            raise TypeError("time_law must be a time law such as RestToRest: callable t → (σ, σ', σ''), "
+                            f"got {type(time_law).__name__}")
         self.path, self.time_law = path, time_law
         self.n_outputs = int(path.n_outputs)
 
@@ -108,10 +115,10 @@ class Sampled(Trajectory):
     reading of tabulated data); constant outside [t_0, t_K]."""
 
     def __init__(self, t: Sequence[float], y: Any) -> None:
-        tt = np.asarray(t, dtype=float)
+        tt = real_array(t, "t")
         if tt.ndim != 1 or tt.size < 2 or not np.all(np.isfinite(tt)) or np.any(np.diff(tt) <= 0):
             raise ValueError("t must be a strictly increasing finite 1-D array of at least 2 times")
-        yy = np.asarray(y, dtype=float)
+        yy = real_array(y, "y")
         yy = yy[:, None] if yy.ndim == 1 else yy
         if yy.ndim != 2 or yy.shape[0] != tt.size:
             raise ValueError(f"y must have shape ({tt.size},) or ({tt.size}, n_outputs), got {np.shape(y)}")
