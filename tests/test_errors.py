@@ -191,7 +191,8 @@ def test_wrong_types_name_the_argument():
          lambda: umdms.InverseDynamicsProblem(model, umdms.trajectory.Constant([0.0] * 3), 0.0, 1.0, None)),
         (TypeError, "sol must be a umdms.Solution", lambda: save_plots(None, "unused")),
         (ValueError, "each call must be", lambda: umdms.Model.from_spec({"calls": [["add_node", 5]]})),
-        (ValueError, r"spec: call 'add_node' with .*name", lambda: umdms.Model.from_spec({"calls": [["add_node", {}]]})),
+        (ValueError, r"spec: call 'add_node' with .*name",
+         lambda: umdms.Model.from_spec({"calls": [["add_node", {}]]})),
         (ValueError, "fixed value must be finite", lambda: umdms.Fixed(float("nan"))),
     ]
     for error, match, call in cases:

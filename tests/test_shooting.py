@@ -186,6 +186,10 @@ def test_save_load_round_trip(solution, tmp_path):
                  "internal_name", "method"):
         assert getattr(back, name) == getattr(solution, name), name
     assert back.model.coordinate_names == solution.model.coordinate_names
+    assert back == solution and not back != solution  # == compares every field, arrays included
+    back.u_nodes[3, 1] += 1e-12
+    assert back != solution
+    assert len(repr(solution)) < 200 and "N = 80" in repr(solution)  # a summary, not 70 000 characters
     assert list(tmp_path.iterdir()) == [path]  # no temporary file left behind
     with pytest.raises(ValueError, match="not a umdms solution"):
         np.savez(tmp_path / "other.npz", a=np.zeros(3))

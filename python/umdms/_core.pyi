@@ -50,6 +50,9 @@ class CoordinateOutput:
 class PointOutput:
     def __init__(self, p: Point) -> None: ...
 
+class LinearOutput:
+    def __init__(self, index: list[int], weight: list[float]) -> None: ...  # y = Σ weight[k] q[index[k]]
+
 class ModelDescription:
     def __init__(self, nq: int) -> None: ...
     gravity: F64
@@ -57,7 +60,7 @@ class ModelDescription:
     n_constraints: int
     n_inputs: int
     n_outputs: int
-    def add(self, item: object) -> None: ...
+    def add(self, arg0: object) -> None: ...  # one element (Hinge, ForceInput, ...) in call order
 
 class Model:
     def __init__(self, description: ModelDescription) -> None: ...
@@ -201,3 +204,28 @@ class TranscriptionNLP:
     def jacobian_structure(self) -> tuple[NDArray[np.int32], NDArray[np.int32]]: ...
     def evaluate(self, x: ArrayLike, with_jacobian: bool = ...) -> dict[str, object]: ...
     def objective(self, x: ArrayLike) -> tuple[float, F64]: ...
+
+
+def sparse_solve(n: int, rows: NDArray[np.int32], cols: NDArray[np.int32], values: F64, rhs: F64) -> F64:
+    """x (n) of A x = rhs for the n × n triplets (rows, cols, values) of A (duplicates summed), sparse LU."""
+    ...
+
+class EqualityKKT:
+    """[B Jᵀ; J 0] of an equality-constrained SQP step, B = σI − W C Wᵀ: J is m × n (m ≤ n) with the
+    triplet pattern (rows, cols) of nnz entries; threads for the block products of factorize."""
+    def __init__(self, m: int, n: int, rows: NDArray[np.int32], cols: NDArray[np.int32], threads: int = 1) -> None: ...
+    n_variables: int
+    n_constraints: int
+    n_nonzeros: int
+    group_sizes: list[int]
+    extended: bool
+    min_pivot: float
+    max_dense_columns: int
+    def factorize(self, values: F64) -> bool: ...  # values (nnz,) in triplet order; False: J rank-deficient
+    def set_hessian(self, sigma: float, W: F64, C_inv: F64) -> bool: ...  # W (n, k), C_inv (k, k)
+    def solve(self, r1: F64, r2: F64, refine: int = 2) -> tuple[F64, F64, float]: ...  # (n, p), (m, p) → a, b, error
+    def least_squares_multipliers(self, g: F64, refine: int = 2) -> F64: ...  # g (n,) → λ (m,)
+    def multiply(self, x: F64) -> F64: ...  # J x (m,)
+    def multiply_transpose(self, y: F64) -> F64: ...  # Jᵀ y (n,)
+    @staticmethod
+    def transpose_times(rows: NDArray[np.int32], cols: NDArray[np.int32], values: F64, y: F64, n: int) -> F64: ...

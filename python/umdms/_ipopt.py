@@ -280,7 +280,8 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
     try:
         rejected = _add_options(lib, prob, options)
         if rejected:
-            raise ValueError(f"ipopt_options: Ipopt rejects {rejected[0]}={rejected[1]!r} (unknown option or invalid value)")
+            raise ValueError(f"ipopt_options: Ipopt rejects {rejected[0]}={rejected[1]!r} "
+                             "(unknown option or invalid value)")
         lib.SetIntermediateCallback(prob, on_iteration)
         x = np.array(x0, dtype=float, copy=True)
         g, mult_g, z_l, z_u, obj = np.zeros(m), np.zeros(m), np.zeros(n), np.zeros(n), D(0.0)

@@ -126,8 +126,10 @@ class InverseDynamicsProblem:
         self.t0, self.tf = finite_number(t0, "t0"), finite_number(tf, "tf")
         if not self.t0 < self.tf:
             raise ValueError(f"t0 must be < tf, got t0 = {self.t0}, tf = {self.tf}")
-        terms = [objective] if isinstance(objective, Term) else list(objective) if isinstance(objective, (list, tuple)) \
-            else []
+        if isinstance(objective, Term):
+            terms = [objective]
+        else:
+            terms = list(objective) if isinstance(objective, (list, tuple)) else []
         if not terms or not all(isinstance(t, Term) for t in terms):
             raise TypeError("objective must be a Term or a non-empty list of Terms (umdms.problem.internal, ...)")
         self.model, self.trajectory, self.terms = model, trajectory, terms

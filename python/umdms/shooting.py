@@ -68,7 +68,8 @@ def rigid_motion(problem: InverseDynamicsProblem, t: np.ndarray) -> RigidMotion:
 
 def _check_options(ipopt_options: Optional[Mapping[str, Any]]) -> dict[str, Any]:
     if ipopt_options is not None and not isinstance(ipopt_options, Mapping):
-        raise TypeError(f"ipopt_options must be a mapping of option names to values, got {type(ipopt_options).__name__}")
+        raise TypeError("ipopt_options must be a mapping of option names to values, got "
+                        f"{type(ipopt_options).__name__}")
     opts = dict(ipopt_options or {})
     for key, value in opts.items():
         if not isinstance(key, str):
@@ -279,22 +280,32 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
               newton_max_iter: int = 25, line_search: str = "auto", nlp_solver: str = "auto") -> Solution:
     """Feedforward inputs by direct multiple shooting (paper sections 3–7).
 
-    N shooting intervals of M generalized-α steps (ρ∞), one evaluation per Ipopt iterate integrates
-    all intervals with their exact sensitivities in parallel on ``threads`` (default: all cores this
-    process may use; the results do not depend on it; umdms sets OMP_WAIT_POLICY=PASSIVE when it is
-    imported unless you set OMP_WAIT_POLICY or GOMP_SPINCOUNT, see ``umdms._select_core``). Ipopt runs with the limited-memory Hessian; ``tol`` is both its overall and its
-    constraint-violation tolerance. ``initial_guess``: "rigid" (the equilibrium motion, paper section 5)
-    or "rigid-zero-velocity"; ``warm_start``: a Solution whose nodes start the solve (interpolated if
-    its N differs). ``newton_tol``: the integrator's Newton tolerance; the constraint values must be
-    smooth well below ``tol`` for Ipopt's steps to converge (1e-10 made N = 320 need 25 iterations
-    instead of 7). ``line_search``: "auto" (full steps, and Ipopt's filter line search from the same
-    guess if they fail), "filter" (Ipopt's default globalization only) or "none" (full steps only).
+    N shooting intervals of M generalized-α steps (ρ∞, h = (tf − t0)/(N M)); one evaluation per
+    iterate integrates all intervals with their exact sensitivities in parallel on ``threads``
+    (default: all cores this process may use; at most 8 per core; the results do not depend on it).
+    umdms sets OMP_WAIT_POLICY=PASSIVE when it is imported unless you set OMP_WAIT_POLICY or
+    GOMP_SPINCOUNT (see ``umdms._select_core``). The NLP solver is Ipopt's limited-memory quasi-Newton
+    iteration; ``tol`` is both its overall and its constraint-violation tolerance, ``max_iter`` bounds
+    the iterations of all attempts together (a fallback gets what is left).
+
+    ``initial_guess``: "rigid" (the equilibrium motion, paper section 5) or "rigid-zero-velocity";
+    ``warm_start``: a Solution whose nodes start the solve (interpolated if its N differs).
+    ``newton_tol``: the integrator's Newton tolerance; the constraint values must be smooth well below
+    ``tol`` for the steps to converge (1e-10 made N = 320 need 25 iterations instead of 7).
+    ``line_search``: "auto" (full steps, and Ipopt's filter line search from the same guess if they
+    fail), "filter" (Ipopt's default globalization only) or "none" (full steps only).
     ``nlp_solver``: "ipopt"; "sqp": Ipopt's full-step iteration (same L-BFGS update, multiplier
     estimate, scaling and convergence test: the same iterates) on a block-tridiagonal KKT solve in O(N),
     ~5× faster than Ipopt's own work at N = 80; where it fails (its linear algebra loses accuracy beyond
-    N ≈ 640), Ipopt takes over; "auto" (default): "sqp", unless line_search="filter" or ``ipopt_options``
-    holds an option only Ipopt knows (tol, constr_viol_tol, max_iter and limited_memory_max_history reach
-    the SQP too). Returns a :class:`Solution`; a failed solve has ``success = False`` and says why.
+    N ≈ 640), Ipopt takes over; "auto" (default): "sqp", unless line_search="filter" or
+    ``ipopt_options`` holds an option only Ipopt knows. ``ipopt_options`` are checked before any work
+    (Ipopt's own check, and the SQP's for the options it shares: ``umdms._sqp.IPOPT_NAMES``, i.e. tol,
+    constr_viol_tol, dual_inf_tol, max_iter, the acceptable_* stop, limited_memory_max_history and
+    _max_skipping, nlp_scaling_max_gradient and _min_value, recalc_y_feas_tol, diverging_iterates_tol).
+
+    Returns a :class:`Solution`; a failed solve has ``success = False`` and says why. Raises TypeError
+    or ValueError for bad arguments, and ValueError when the trajectory leaves the workspace (no
+    equilibrium configuration at some node) or N, M need more memory than the machine has.
     """
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")

@@ -29,10 +29,14 @@ class Solution:
     by integrating each interval from the optimal node values: ``t``, ``q``, ``v``, ``u`` (linear in
     each interval, eq. 19), ``lam``, ``y``, ``y_desired``.
 
-    ``success``, ``status`` (Ipopt's code), ``message``; ``iterations``; ``history`` (one dict per
-    Ipopt iteration: iteration, objective, inf_pr, inf_du, time); ``internal_iterates``
-    (iterations + 1, N + 1), the internal coordinate at the nodes at each iterate (paper Fig. 7);
-    ``timings`` (total, evaluation, solver, initial_guess, dense, in s); ``settings``.
+    ``success``, ``status`` (Ipopt's code), ``message``; ``iterations`` (over all attempts: a solve
+    that falls back to Ipopt counts both); ``history`` (one dict per iteration: iteration, objective,
+    inf_pr, inf_du, time, and the attempt and solver it belongs to); ``internal_iterates``
+    (iterations + 1, N + 1) of the last attempt, the internal coordinate at the nodes at each iterate
+    (paper Fig. 7); ``timings`` (total, evaluation, solver, initial_guess, dense in s, and
+    ``evaluations``, the number of NLP evaluations); ``settings``.
+
+    ``repr`` is a one-line summary; ``==`` compares every field, arrays included (``load(save(s)) == s``).
     """
 
     model: Model
@@ -61,6 +65,29 @@ class Solution:
     timings: dict[str, float] = field(default_factory=dict)
     settings: dict[str, Any] = field(default_factory=dict)
 
+    def __repr__(self) -> str:
+        n = len(self.t_nodes) - 1
+        return (f"<umdms.Solution {self.method.upper()} of {self.model.name!r}: N = {n}, "
+                f"{'success' if self.success else 'FAILED'} (status {self.status}), {self.iterations} iterations, "
+                f"J = {self.objective:.6g}>")
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Solution):
+            return NotImplemented
+        for f in fields(self):
+            a, b = getattr(self, f.name), getattr(other, f.name)
+            if f.name == "model":
+                if a.spec() != b.spec():
+                    return False
+            elif isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+                if not np.array_equal(np.asarray(a), np.asarray(b), equal_nan=np.asarray(a).dtype.kind == "f"):
+                    return False
+            elif not _same(a, b):
+                return False
+        return True
+
+    __hash__ = None  # mutable arrays inside: not hashable
+
     # ------------------------------------------------------------------ derived quantities
     @property
     def internal(self) -> np.ndarray:
@@ -69,16 +96,25 @@ class Solution:
 
     @property
     def internal_rate(self) -> np.ndarray:
+        """Its rate (e.g. β̇) at every step."""
         return self.v @ self.internal_coefficients
 
     def output_error(self) -> dict[str, Any]:
-        """|y − y_d|: ``dense`` (N M + 1, n_y) and ``nodes`` (N + 1, n_y) arrays, and their maxima."""
+        """|y − y_d| per output: ``dense`` (N M + 1, n_y) and ``nodes`` (N + 1, n_y) arrays, and their
+        largest entries. "Dense" is every step of the dense arrays, i.e. of each interval integrated
+        from its optimal node values (the NLP's own discretization). Replaying the inputs open loop
+        from the first node (:func:`umdms.simulate`) is another computation: one integration carries
+        the pseudo-acceleration across the nodes, where DMS starts each interval afresh, and nothing
+        corrects the continuity residuals the tolerance leaves; on the benchmark at N = 80 it gave
+        4.2e-6 m against the 6.5e-7 m here (both well within the 1e-4 m of the paper's accuracy)."""
         dense = np.abs(self.y - self.y_desired)
         stride = int(self.settings.get("M", 1))
         nodes = dense[::stride]
         return {"dense": dense, "nodes": nodes, "dense_max": float(dense.max()), "nodes_max": float(nodes.max())}
 
     def summary(self) -> dict[str, Any]:
+        """The scalars of the solve (status, iterations, objective, max |internal|, output errors,
+        timings, settings) as a JSON-ready dict: what the CLI writes to summary.json."""
         err = self.output_error()
         return {"method": self.method, "success": self.success, "status": self.status, "message": self.message,
                 "iterations": self.iterations, "objective": self.objective,
@@ -99,6 +135,13 @@ class Solution:
         arrays = {name: np.asarray(getattr(self, name)) for name in _ARRAYS}
         atomic_write(path, lambda fh: np.savez(fh, metadata=np.array(json.dumps(meta)), **arrays))
         return path
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Equality of metadata values, with NaN equal to NaN (a failed solve's objective)."""
+    if isinstance(a, float) and isinstance(b, float) and np.isnan(a) and np.isnan(b):
+        return True
+    return bool(a == b)
 
 
 def load(path: str | os.PathLike) -> Solution:
