@@ -345,3 +345,21 @@ def test_concurrent_calls_on_one_nlp_are_serialized_and_correct():
         t.join()
     for a, b in zip(serial, results):
         assert np.array_equal(a, b)
+
+
+def test_plots_label_what_the_summary_reports(solution):
+    """The output-error panel shows the largest component (as output_error() and the CLI report it) in
+    the outputs' unit, the inputs carry theirs, and a lone figure names the solve."""
+    from umdms.plots import plot_inputs, plot_output_error, plot_phase
+
+    fig = plot_output_error(solution)
+    ax = fig.axes[0]
+    curve = ax.get_lines()[0].get_ydata()
+    rounding = np.finfo(float).eps * np.abs(solution.y_desired).max()
+    assert np.isclose(np.max(curve), solution.output_error()["dense_max"], rtol=1e-12)
+    assert np.min(curve) >= rounding * (1 - 1e-12)
+    assert ax.get_ylabel().endswith("[m]") and "N = 80" in fig._suptitle.get_text()
+    labels = [line.get_label() for line in plot_inputs(solution).axes[0].get_lines()]
+    assert labels == ["F [N]", "T1 [N m]", "T2 [N m]"]
+    phase = plot_phase(solution).axes[0]
+    assert phase.get_xlabel() == f"{solution.internal_name} [rad]"

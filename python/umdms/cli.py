@@ -92,18 +92,23 @@ def _fmt(p: complex) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="umdms", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="umdms", description="Feedforward control of underactuated and flexible manipulators: "
+        "'umdms check cart-three-arms' prints the benchmark model, 'umdms solve cart-three-arms' computes its "
+        "inputs by direct multiple shooting.")
     sub = parser.add_subparsers(dest="command", required=True)
     check = sub.add_parser("check", help="build an example model and print its structure and zero dynamics")
-    check.add_argument("example", choices=EXAMPLES)
+    check.add_argument("example", choices=EXAMPLES, help="the benchmark: cart with three arms (paper section 8)")
     solve = sub.add_parser("solve", help="feedforward inputs by direct multiple shooting; writes npz, JSON, PNGs")
-    solve.add_argument("example", choices=EXAMPLES)
+    solve.add_argument("example", choices=EXAMPLES, help="the benchmark task: semicircle, t = 0 … 2 s")
     solve.add_argument("--N", type=int, default=80, help="shooting intervals (default 80)")
-    solve.add_argument("--M", type=int, default=5, help="generalized-alpha steps per interval (default 5)")
+    solve.add_argument("--M", type=int, default=5,
+                       help="generalized-alpha steps per interval, h = (tf - t0)/(N M) (default 5)")
     solve.add_argument("--rho-inf", type=float, default=0.8, help="spectral radius at infinity (default 0.8)")
     solve.add_argument("--threads", type=int, default=None, help="threads for the intervals (default: all cores)")
     solve.add_argument("--tol", type=float, default=1e-6, help="NLP tolerance (default 1e-6)")
-    solve.add_argument("--max-iter", type=int, default=100, help="NLP iterations at most (default 100)")
+    solve.add_argument("--max-iter", type=int, default=100,
+                       help="NLP iterations at most, all attempts together (default 100)")
     solve.add_argument("--line-search", choices=("auto", "filter", "none"), default="auto",
                        help="auto: full steps, Ipopt's filter if they fail (default); filter; none")
     solve.add_argument("--nlp-solver", choices=("auto", "ipopt", "sqp"), default="auto",
