@@ -101,3 +101,49 @@ def test_a_raising_callback_stops_ipopt_at_once():
                                          lambda *a: True)
     assert status != 0 and "RuntimeError: stop here" in message
     assert len(calls) <= 6
+
+
+
+_INTERRUPTED_SIMULATION = r"""
+import signal, sys, time
+import numpy as np
+import umdms
+from umdms.examples import cart_three_arms, cart_three_arms_initial_configuration
+
+class Alarm(Exception):
+    pass
+
+def on_alarm(signum, frame):
+    raise Alarm(time.perf_counter())
+
+model = cart_three_arms()
+q0, v0 = cart_three_arms_initial_configuration(model), np.zeros(model.nq)
+t0 = time.perf_counter()
+umdms.simulate(model, q0, v0, 0.0, 2000 * 1e-4, 1e-4, np.zeros((2001, 3)))  # how fast the machine runs now
+steps = int(sys.argv[1])
+u = np.zeros((steps + 1, 3))  # values at the step times: no Python work left once the alarm is set
+expected = (time.perf_counter() - t0) / 2000 * steps
+signal.signal(signal.SIGALRM, on_alarm)
+t_alarm = time.perf_counter() + 0.2
+signal.setitimer(signal.ITIMER_REAL, 0.2)
+try:
+    umdms.simulate(model, q0, v0, 0.0, steps * 1e-4, 1e-4, u)
+    print("finished")
+except Alarm as exc:
+    print(f"interrupted {exc.args[0] - t_alarm:.6f} {expected:.6f}")
+"""
+
+
+def test_a_signal_stops_a_long_simulation_at_once(tmp_path):
+    """The core simulates without the GIL; a signal's Python handler (Ctrl-C's KeyboardInterrupt, here
+    an alarm's) must still run within a few thousand steps, not when the whole run ends (6.9 s later
+    in a review). Latency against the run's expected length, both measured in the same process."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "interrupted.py"
+    script.write_text(_INTERRUPTED_SIMULATION)
+    proc = subprocess.run([sys.executable, str(script), "300000"], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    word, latency, expected = proc.stdout.splitlines()[-1].split()
+    assert word == "interrupted" and float(latency) < 0.1 * float(expected), proc.stdout

@@ -135,11 +135,19 @@ void bind_integrator(py::module_& m) {
         const Mat Ut = U.transpose();
         Trajectory traj(*mo, static_cast<int>(U.rows()) - 1);
         IntegrationReport rep;
+        bool signalled = false;
         {
           py::gil_scoped_release release;
           IntegratorWorkspace ws(*mo);
-          rep = simulate(*mo, ws, set, t0, q0, v0, Ut, traj);
+          // Ctrl-C reaches Python's handler at once but runs only with the GIL: look every few steps.
+          const auto keep_going = [&signalled] {
+            py::gil_scoped_acquire acquire;
+            signalled = PyErr_CheckSignals() != 0;
+            return !signalled;
+          };
+          rep = simulate(*mo, ws, set, t0, q0, v0, Ut, traj, keep_going);
         }
+        if (signalled) throw py::error_already_set();  // KeyboardInterrupt, or what the handler raised
         return py::make_tuple(trajectory_dict(traj), report_dict(rep));
       },
       "model"_a.none(false), "q0"_a, "v0"_a, "t0"_a, "h"_a, "inputs"_a, "rho_inf"_a, "tol"_a, "max_iter"_a,

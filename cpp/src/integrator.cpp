@@ -123,7 +123,8 @@ IntegrationReport shooting_interval(const Model& model, IntegratorWorkspace& ws,
 
 IntegrationReport simulate(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set, double t0,
                            const Eigen::Ref<const Vec>& q0, const Eigen::Ref<const Vec>& v0,
-                           const Eigen::Ref<const Mat>& U, Trajectory& traj) {
+                           const Eigen::Ref<const Mat>& U, Trajectory& traj,
+                           const std::function<bool()>& keep_going) {
   IntegrationReport rep;
   ws.u = U.col(0);
   if (!begin(model, ws, t0, q0, v0, rep)) return rep;
@@ -132,6 +133,11 @@ IntegrationReport simulate(const Model& model, IntegratorWorkspace& ws, const In
   if (!shift(model, ws, set, rep)) return rep;
   store(ws.state, &traj, 0);
   for (int n = 1; n < U.cols(); ++n) {
+    if (keep_going && n % kCheckEvery == 0 && !keep_going()) {
+      rep.failed_step = n;
+      rep.message = "interrupted at step " + std::to_string(n);
+      return rep;
+    }
     ws.u = U.col(n);
     if (!advance(model, ws, set, n, false, rep)) return rep;
     store(ws.state, &traj, n);

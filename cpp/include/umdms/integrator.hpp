@@ -3,6 +3,8 @@
 // generalized_alpha.hpp and never allocate after the workspace is built.
 #pragma once
 
+#include <functional>
+
 #include <string>
 
 #include "umdms/generalized_alpha.hpp"
@@ -51,8 +53,12 @@ IntegrationReport shooting_interval(const Model& model, IntegratorWorkspace& ws,
                                     Mat* jac, Trajectory* traj);
 
 // Simulation from (t0, q0, v0) with the inputs at every step time: U is s × (n+1); traj sized for n.
+// keep_going, if given, is asked every kCheckEvery steps; false stops the simulation (message
+// "interrupted", failed_step the step reached): how a caller lets a user interrupt a long run.
+constexpr int kCheckEvery = 1024;
 IntegrationReport simulate(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set, double t0,
                            const Eigen::Ref<const Vec>& q0, const Eigen::Ref<const Vec>& v0,
-                           const Eigen::Ref<const Mat>& U, Trajectory& traj);
+                           const Eigen::Ref<const Mat>& U, Trajectory& traj,
+                           const std::function<bool()>& keep_going = {});
 
 }  // namespace umdms
