@@ -51,15 +51,17 @@ def test_solve_with_ipopt_on_request(tmp_path, capsys):
     assert "(Ipopt 0: Optimal solution found.)" in capsys.readouterr().out
 
 
-def test_solve_rejects_bad_arguments(capsys, monkeypatch):
+def test_solve_rejects_bad_arguments(capsys, monkeypatch, tmp_path):
     import pytest
 
     import umdms.shooting
 
+    monkeypatch.chdir(tmp_path)
     with pytest.raises(SystemExit) as info:
         main(["solve", "cart-three-arms", "--N", "0", "--quiet"])
     assert info.value.code == 2
     assert "--N must be >= 1" in capsys.readouterr().err  # the flag, not solve_dms's argument name
+    assert not (tmp_path / "umdms-out").exists()  # no output folder for a call that fails anyway
     def no_solve(*args, **kwargs):
         raise AssertionError("the solve ran before the output folder was checked")
 

@@ -105,12 +105,23 @@ def test_asking_for_a_build_that_cannot_run_here_says_why(tmp_path):
 def test_the_openmp_wait_policy_is_passive_unless_the_user_chose_one(preset, expected):
     env = {k: v for k, v in os.environ.items() if k not in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT")}
     env.update(preset)
-    script = ("import os, umdms\n"
+    # The policy is read once, when the OpenMP runtime loads with the core: it must be in the
+    # environment at the moment the core is imported, not after.
+    script = ("import importlib, os\n"
+              "seen, real = {}, importlib.import_module\n"
+              "def spy(name, *args, **kwargs):\n"
+              "    if name.startswith('umdms._core'):\n"
+              "        seen[name] = os.environ.get('OMP_WAIT_POLICY')\n"
+              "    return real(name, *args, **kwargs)\n"
+              "importlib.import_module = spy\n"
+              "import umdms\n"
+              "policies = set(seen.values())\n"
+              "assert len(seen) >= 1 and len(policies) == 1, seen\n"
               "loaded = [l for l in open('/proc/self/maps') if 'omp' in l.rsplit('/', 1)[-1]]\n"
-              "print(os.environ.get('OMP_WAIT_POLICY'), bool(loaded) or not os.path.exists('/proc/self/maps'))\n")
+              "print(policies.pop(), bool(loaded) or not os.path.exists('/proc/self/maps'))\n")
     proc = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     # the last line: an editable install may print its rebuild first
     policy, runtime_loaded = proc.stdout.splitlines()[-1].split()
     assert policy == str(expected)
-    assert runtime_loaded == "True"  # the core did load an OpenMP runtime, after the policy was set
+    assert runtime_loaded == "True"  # the core did load an OpenMP runtime

@@ -10,8 +10,6 @@ from __future__ import annotations
 import ctypes
 import glob
 import os
-import sys
-import tempfile
 from typing import Any, Callable, Mapping, Optional
 
 import numpy as np
@@ -161,9 +159,10 @@ def _no_h(*_args):
 
 
 def check_options(options: Mapping[str, Any]) -> None:
-    """Raises ValueError naming the first option Ipopt rejects (unknown, or a value out of its range),
-    with Ipopt's own words, before any solve; Ipopt's message does not reach stdout. The options go
-    to a one-variable problem that is never solved."""
+    """Raises ValueError naming the first option Ipopt rejects (unknown, or a value out of its range)
+    before any solve; Ipopt prints its own explanation to stdout, as it does in a solve. The options
+    go to a one-variable problem that is never solved. (Capturing that text would mean redirecting the
+    process's fd 1, which other threads share: not done.)"""
     if not options:
         return
     lib = _lib()
@@ -173,24 +172,12 @@ def check_options(options: Mapping[str, Any]) -> None:
     if not prob:
         raise IpoptError("CreateIpoptProblem failed")
     try:
-        sys.stdout.flush()
-        with tempfile.TemporaryFile() as said:
-            saved = os.dup(1)
-            try:
-                os.dup2(said.fileno(), 1)
-                rejected = _add_options(lib, prob, options)
-                ctypes.CDLL(None).fflush(None)  # Ipopt's C++ stream and C stdio buffers, into the file
-            finally:
-                os.dup2(saved, 1)
-                os.close(saved)
-            said.seek(0)
-            lines = [" ".join(line.split()) for line in said.read().decode(errors="replace").splitlines()]
-            words = " ".join(dict.fromkeys(line for line in lines if line))  # Ipopt repeats itself per type tried
+        rejected = _add_options(lib, prob, options)
     finally:
         lib.FreeIpoptProblem(prob)
     if rejected:
-        raise ValueError(f"ipopt_options: Ipopt rejects {rejected[0]}={rejected[1]!r}"
-                         + (f": {words}" if words else " (unknown option or invalid value)"))
+        raise ValueError(f"ipopt_options: Ipopt rejects {rejected[0]}={rejected[1]!r} "
+                         "(unknown option or invalid value; Ipopt's explanation is on stdout)")
 
 
 def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable[[np.ndarray], Mapping[str, Any]],

@@ -25,12 +25,13 @@ filter line search when this returns a failure.
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any, Callable, Mapping, Optional
 
 import numpy as np
 
 from . import _core, _ipopt
-from ._checks import finite_number, nonnegative_number, positive_int
+from ._checks import positive_int
 
 __all__ = ["solve", "check_options", "DEFAULTS"]
 
@@ -102,7 +103,7 @@ class _Memory:
 
 def check_options(options: Mapping[str, Any]) -> dict[str, Any]:
     """The values of options named in DEFAULTS, checked as Ipopt checks them (integers with their least
-    value, finite reals that are > 0, or >= 0 for nlp_scaling_min_value); other keys pass unchanged.
+    value, reals > 0, or >= 0 for nlp_scaling_min_value, up to +inf); other keys pass unchanged.
     Raises TypeError or ValueError naming the option."""
     out = dict(options)
     for key, value in options.items():
@@ -111,12 +112,13 @@ def check_options(options: Mapping[str, Any]) -> dict[str, Any]:
         name = f"ipopt_options[{key!r}]"
         if key in _INTEGER_MINIMUM:
             out[key] = positive_int(value, name, minimum=_INTEGER_MINIMUM[key])
-        elif key in _REAL_NONNEGATIVE:
-            out[key] = nonnegative_number(value, name)
-        else:
-            out[key] = finite_number(value, name)
-            if out[key] <= 0:
-                raise ValueError(f"{name} must be > 0, got {out[key]}")
+        else:  # Ipopt's real options here all allow +inf as their upper end
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
+                raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
+            out[key] = float(value)
+            least_ok = out[key] >= 0 if key in _REAL_NONNEGATIVE else out[key] > 0
+            if math.isnan(out[key]) or not least_ok:
+                raise ValueError(f"{name} must be {'>= 0' if key in _REAL_NONNEGATIVE else '> 0'}, got {out[key]}")
     return out
 
 

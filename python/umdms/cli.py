@@ -40,16 +40,23 @@ def _check(name: str) -> int:
 
 
 def _solve(args: argparse.Namespace) -> int:
+    from ._checks import thread_count
     from .plots import save_plots
-    from .shooting import solve_dms
+    from .shooting import check_size, check_solver_args, solve_dms
 
+    problem = examples.cart_three_arms_problem()
+    # The arguments first (no folder for a call that fails anyway), then the folder, then the work:
+    # a folder that cannot be created or written is found at once, not after the solve.
+    check_size(problem.model, args.N, args.M)
+    check_solver_args(args.rho_inf, args.tol, args.max_iter, "rigid", None, args.line_search, args.nlp_solver)
+    if args.threads is not None:
+        thread_count(args.threads)
     out = Path(args.out)
-    try:  # before the solve: a folder that cannot be written is found at once, not after the work
+    try:
         out.mkdir(parents=True, exist_ok=True)
-        check_writable(out / "solution.npz")
     except OSError as exc:
         raise ValueError(f"--out {args.out}: cannot create the folder ({exc.strerror or exc})") from exc
-    problem = examples.cart_three_arms_problem()
+    check_writable(out / "solution.npz")
     sol = solve_dms(problem, N=args.N, M=args.M, rho_inf=args.rho_inf, threads=args.threads, tol=args.tol,
                     max_iter=args.max_iter, progress=not args.quiet, line_search=args.line_search,
                     nlp_solver=args.nlp_solver)

@@ -37,8 +37,8 @@ def _units(sol: Solution) -> tuple[list[str], list[str]]:
     description."""
     inputs, outputs = [], []
     for kind, kw in sol.model.spec()["calls"]:
-        if kind == "add_force_input":
-            inputs.append("N")
+        if kind == "add_force_input":  # on a theta coordinate it is a torque
+            inputs.append("N m" if kw.get("axis") == "theta" else "N")
         elif kind == "add_torque_input":
             inputs.append("N m")
         elif kind == "add_coordinate_output":

@@ -122,7 +122,7 @@ def shooting_memory(model: Any, N: int, M: int) -> int:
     workspace (the sensitivity matrices, r × (2r + 2s) each, and the (r + m)² start and iteration
     matrices) and the Jacobian values with the SQP's copies and block factor; per step the dense
     output. On the benchmark a whole solve's peak memory grew by 190 kB (N = 80) and 280 kB (N = 640)
-    per interval; this gives 266 kB per interval and 7 kB per step."""
+    per interval; this gives 266 kB per interval and 1.9 kB per step."""
     r, m, s, ny = model.nq, model.n_constraints, model.n_inputs, model.n_outputs
     nx = 2 * r + s
     nnz_interval = (2 * r + ny + m) * 2 * nx
@@ -130,14 +130,17 @@ def shooting_memory(model: Any, N: int, M: int) -> int:
     return N * per_interval + N * M * 8 * 4 * (3 * r + m)
 
 
-def check_size(model: Any, N: Any, M: Any, method: str = "DMS") -> tuple[int, int]:
-    """N and M checked: integers >= 1 whose NLP fits the core's int indices and this machine's memory
-    (ValueError before anything is allocated)."""
+def check_size(model: Any, N: Any, M: Any, method: str = "DMS", width: Optional[int] = None) -> tuple[int, int]:
+    """N and M checked: integers >= 1 whose NLP fits the core's and Ipopt's int indices and this
+    machine's memory (ValueError before anything is allocated). ``width``: variables per node
+    (default DMS's 2r + s); the Jacobian's nonzeros are bounded by those of width² per node."""
     N, M = positive_int(N, "N"), positive_int(M, "M")
-    nx = 2 * model.nq + model.n_inputs
-    if (N + 1) * nx > INT32_MAX or N * M > INT32_MAX:
-        raise ValueError(f"N = {N}, M = {M}: the NLP's {(N + 1) * nx} variables and {N * M} steps must stay "
-                         f"below 2^31 (the core's indices are C++ ints)")
+    r, m, s, ny = model.nq, model.n_constraints, model.n_inputs, model.n_outputs
+    nx = width or 2 * r + s
+    nnz = N * (2 * r + ny + m + nx) * 2 * nx  # each node's rows couple two nodes' variables at most
+    if (N + 1) * nx > INT32_MAX or N * M > INT32_MAX or nnz > INT32_MAX:
+        raise ValueError(f"N = {N}, M = {M}: the NLP's {(N + 1) * nx} variables, up to {nnz} Jacobian entries and "
+                         f"{N * M} steps must stay below 2^31 (the indices of the core and of Ipopt are C ints)")
     need, have = shooting_memory(model, N, M), physical_memory()
     if have and need > have:
         raise ValueError(f"N = {N}, M = {M}: the {method} NLP needs about {need / 1e9:.3g} GB of memory, more than "

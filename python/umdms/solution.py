@@ -31,8 +31,9 @@ class Solution:
 
     ``success``, ``status`` (Ipopt's code), ``message``; ``iterations`` (over all attempts: a solve
     that falls back to Ipopt counts both); ``history`` (one dict per iteration: iteration, objective,
-    inf_pr, inf_du, time, and the attempt and solver it belongs to); ``internal_iterates``
-    (iterations + 1, N + 1) of the last attempt, the internal coordinate at the nodes at each iterate
+    inf_pr, inf_du, time, and the attempt and solver it belongs to; iteration and time restart with
+    each attempt); ``internal_iterates`` (one row per iterate of the last attempt, N + 1), the
+    internal coordinate at the nodes at each iterate
     (paper Fig. 7); ``timings`` (total, evaluation, solver, initial_guess, dense in s, and
     ``evaluations``, the number of NLP evaluations); ``settings``.
 
@@ -167,7 +168,5 @@ def load(path: str | os.PathLike) -> Solution:
             arrays = {name: z[name] for name in _ARRAYS}
         kw = {f.name: meta[f.name] for f in fields(Solution) if f.name in meta and f.name != "model"}
         return Solution(model=Model.from_spec(meta["model"]), **kw, **arrays)
-    except (FileNotFoundError, IsADirectoryError, PermissionError):
-        raise
-    except (ValueError, TypeError, KeyError, OSError, zipfile.BadZipFile, EOFError) as exc:
+    except (ValueError, TypeError, KeyError, zipfile.BadZipFile, EOFError) as exc:  # not I/O errors
         raise ValueError(f"{path}: not a umdms solution file, or a damaged one ({exc})") from exc

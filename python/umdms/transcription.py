@@ -62,7 +62,8 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
     """
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")
-    N, _ = check_size(problem.model, N, 1, "DT")  # an upper estimate for DT's N steps
+    model = problem.model  # DT's node: q, v, a, λ, u (an upper estimate of its width and memory)
+    N, _ = check_size(model, N, 1, "DT", width=4 * model.nq + model.n_constraints + model.n_inputs)
     rho, tol, max_iter, options = check_solver_args(rho_inf, tol, max_iter, initial_guess, ipopt_options,
                                                     line_search, nlp_solver)
     nlp_solver = resolve_nlp_solver(nlp_solver, line_search, options)  # DT's own Ipopt options do not count
