@@ -79,10 +79,17 @@ def test_low_level_argument_checks():
         _core.project_state(model.core, model.q_ref, np.zeros(16), 1e-12, 0)
 
 
-def test_whole_numbers_for_real_ipopt_options_are_accepted():
-    sol = umdms.solve_dms(cart_three_arms_problem(), N=20, M=5, threads=1, progress=False,
+def test_whole_numbers_for_real_ipopt_options_are_accepted(capfd):
+    sol = umdms.solve_dms(cart_three_arms_problem(), N=20, M=5, threads=1, progress=False, nlp_solver="ipopt",
                           ipopt_options={"max_wall_time": 60, "acceptable_tol": np.int64(1)})
     assert sol.success
+    assert sol.settings["solver_options"]["max_wall_time"] == 60.0
+    # Ipopt's "of type Number, not of type Integer" notice once, from the check before the solve; the
+    # solve itself passes the floats the check found
+    assert capfd.readouterr().out.count("max_wall_time. It is a valid option") == 1
+    with pytest.raises(ValueError, match=r"Ipopt rejects print_frequency_iter=4294967297"):  # not wrapped to 1
+        umdms.solve_dms(cart_three_arms_problem(), N=20, progress=False,
+                        ipopt_options={"print_frequency_iter": 2**32 + 1})
 
 
 def test_a_raising_callback_stops_ipopt_at_once():

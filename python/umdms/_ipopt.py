@@ -117,20 +117,28 @@ def _ptr(a: np.ndarray) -> Any:
     return a.ctypes.data_as(DP)
 
 
-def _add_options(lib: ctypes.CDLL, prob: Any, options: Mapping[str, Any]) -> Optional[tuple[str, Any]]:
-    """Adds the options to an Ipopt problem; the first (key, value) Ipopt rejects, or None."""
+def _add_options(lib: ctypes.CDLL, prob: Any, options: Mapping[str, Any]
+                 ) -> tuple[Optional[tuple[str, Any]], dict[str, Any]]:
+    """Adds the options to an Ipopt problem: (the first (key, value) Ipopt rejects, or None; the options
+    with each whole number that Ipopt took as a real turned into a float, so that the next problem takes
+    it at the first try, without Ipopt's notice that an Integer was given for a Number)."""
+    taken = dict(options)
     for key, value in options.items():
         k = key.encode()
         if isinstance(value, str):
             ok = lib.AddIpoptStrOption(prob, k, value.encode())
         elif isinstance(value, (int, np.integer)) and not isinstance(value, bool):
-            # a whole number may be meant for a real-valued option (max_wall_time=60)
-            ok = lib.AddIpoptIntOption(prob, k, int(value)) or lib.AddIpoptNumOption(prob, k, float(value))
+            # a C int where it fits (ctypes would wrap 2**32 + 1 to 1); a whole number may also be meant
+            # for a real-valued option (max_wall_time=60)
+            ok = -2**31 <= int(value) < 2**31 and lib.AddIpoptIntOption(prob, k, int(value))
+            if not ok:
+                ok = lib.AddIpoptNumOption(prob, k, float(value))
+                taken[key] = float(value)
         else:
             ok = lib.AddIpoptNumOption(prob, k, float(value))
         if not ok:
-            return key, value
-    return None
+            return (key, value), taken
+    return None, taken
 
 
 @EVAL_F
@@ -158,13 +166,14 @@ def _no_h(*_args):
     return False
 
 
-def check_options(options: Mapping[str, Any]) -> None:
+def check_options(options: Mapping[str, Any]) -> dict[str, Any]:
     """Raises ValueError naming the first option Ipopt rejects (unknown, or a value out of its range)
     before any solve; Ipopt prints its own explanation to stdout, as it does in a solve. The options
     go to a one-variable problem that is never solved. (Capturing that text would mean redirecting the
-    process's fd 1, which other threads share: not done.)"""
+    process's fd 1, which other threads share: not done.) Returns the options as Ipopt took them:
+    whole numbers for real-valued options as floats."""
     if not options:
-        return
+        return dict(options)
     lib = _lib()
     one = np.zeros(1)
     prob = lib.CreateIpoptProblem(1, _ptr(one), _ptr(one), 0, None, None, 0, 0, 0, _no_f, _no_g, _no_grad_f,
@@ -172,12 +181,13 @@ def check_options(options: Mapping[str, Any]) -> None:
     if not prob:
         raise IpoptError("CreateIpoptProblem failed")
     try:
-        rejected = _add_options(lib, prob, options)
+        rejected, taken = _add_options(lib, prob, options)
     finally:
         lib.FreeIpoptProblem(prob)
     if rejected:
         raise ValueError(f"ipopt_options: Ipopt rejects {rejected[0]}={rejected[1]!r} "
                          "(unknown option or invalid value; Ipopt's explanation is on stdout)")
+    return taken
 
 
 def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable[[np.ndarray], Mapping[str, Any]],
@@ -265,7 +275,7 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
         raise IpoptError("CreateIpoptProblem failed")
     handle[0] = prob
     try:
-        rejected = _add_options(lib, prob, options)
+        rejected, _ = _add_options(lib, prob, options)
         if rejected:
             raise ValueError(f"ipopt_options: Ipopt rejects {rejected[0]}={rejected[1]!r} "
                              "(unknown option or invalid value)")

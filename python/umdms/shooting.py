@@ -82,8 +82,7 @@ def _check_options(ipopt_options: Optional[Mapping[str, Any]]) -> dict[str, Any]
         if isinstance(value, (float, np.floating)) and np.isnan(value):
             raise ValueError(f"ipopt_options[{key!r}] must be a number, got nan")
     opts = _sqp.check_options(opts)  # the options the SQP shares, as Ipopt would check them
-    _ipopt.check_options(opts)       # all of them, before any work: the SQP's fallback is Ipopt
-    return opts
+    return _ipopt.check_options(opts)  # all of them, before any work: the SQP's fallback is Ipopt
 
 
 def check_solver_args(rho_inf: Any, tol: Any, max_iter: Any, initial_guess: Any,
