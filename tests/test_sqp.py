@@ -255,6 +255,17 @@ def test_sqp_reports_iteration_limits_and_failed_evaluations():
     assert status == -13 and "initial point" in message
     with pytest.raises(ValueError, match="sqp option 'mu_init' is unknown"):
         _sqp.solve(2, 1, rows, cols, evaluate, np.ones(2), {"mu_init": 0.1})
+    # an iterate reached with non-finite values still counts: history 0, 1, 2 for a failure at the 3rd point
+    calls, seen = [], []
+
+    def turns_nan(x):
+        calls.append(1)
+        out = evaluate(x)
+        return {**out, "grad": out["grad"] * np.nan} if len(calls) == 3 else out
+
+    status, *_ = _sqp.solve(2, 1, rows, cols, turns_nan, np.ones(2),
+                            intermediate=lambda it, f, pr, du, x: seen.append((it, np.isnan(du))) or True)
+    assert status == -13 and seen == [(0, False), (1, False), (2, True)]
 
 
 def test_sqp_and_ipopt_take_the_same_iterates_on_the_benchmark():

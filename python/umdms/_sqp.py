@@ -162,10 +162,19 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
     previous: Optional[tuple[np.ndarray, np.ndarray, np.ndarray]] = None  # (step, g, J values) before it
     acceptable = 0
     f, g, c, jac = scaled(out)
+    def report_failed_iterate(it: int) -> None:
+        """An iterate reached but unusable (non-finite values, a rank-deficient J) still counts as an
+        iteration taken, as in Ipopt: one history entry, with what can be said of it."""
+        if intermediate is not None and it > 0:
+            inf_pr = float(np.abs(c).max()) if np.all(np.isfinite(c)) else math.nan
+            intermediate(it, f / df, inf_pr, math.nan, x)
+
     for it in range(int(opts["max_iter"]) + 1):
         if not (np.isfinite(f) and np.all(np.isfinite(g)) and np.all(np.isfinite(c)) and np.all(np.isfinite(jac))):
+            report_failed_iterate(it)
             return -13, x, f / df, _MESSAGES[-13]
         if not kkt.factorize(jac):
+            report_failed_iterate(it)
             return -3, x, f / df, _MESSAGES[-3] + " The constraint Jacobian is rank-deficient."
         # Ipopt's order at a new iterate: least-squares multipliers once feasible (recalc_y, scaled
         # 1-norm), then the quasi-Newton pair with those multipliers, then the convergence test.
