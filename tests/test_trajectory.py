@@ -33,6 +33,18 @@ def test_benchmark_path_derivatives_and_rest_to_rest_ends():
     assert np.all(y[:, 0] == 0.0)
 
 
+def test_a_line_traversed_rest_to_rest():
+    traj = tr.PathTrajectory(tr.Line([0.0, 1.0], [0.5, 0.2]), tr.RestToRest(0.5, 1.5))
+    y, yd, ydd = check_derivatives(traj)
+    assert traj.n_outputs == 2 and np.allclose(traj(0.0), [0.0, 1.0]) and np.allclose(traj(2.0), [0.5, 0.2])
+    assert np.allclose(traj(1.0), [0.25, 0.6])  # half way at mid-time
+    # every point on the segment: y − start is parallel to end − start
+    assert np.max(np.abs((y[:, 0] - 0.0) * (0.2 - 1.0) - (y[:, 1] - 1.0) * 0.5)) < 1e-14
+    assert tr.Line(1.0, 2.0).n_outputs == 1
+    with pytest.raises(ValueError, match="end must have shape"):
+        tr.Line([0.0, 1.0], [1.0])
+
+
 def test_sampled_spline_interpolates_is_c2_and_rests_at_the_ends():
     t = np.linspace(0.0, 2.0, 21)
     samples = np.column_stack([np.sin(2 * t), t**2])

@@ -4,7 +4,7 @@ Every trajectory has ``n_outputs`` and ``evaluate(t) -> (y, y_dot, y_ddot)``: fo
 (K,) each result has shape (K, n_outputs); for a scalar t, shape (n_outputs,).
 
 Building blocks: :class:`Constant` (outputs at rest), :class:`PathTrajectory` (a geometric path p(σ)
-traversed with a time law σ(t), e.g. :class:`CircularArc` with :class:`RestToRest`),
+traversed with a time law σ(t), e.g. :class:`CircularArc` or :class:`Line` with :class:`RestToRest`),
 :class:`Sampled` (a C² cubic spline through samples) and :class:`Stack` (outputs side by side).
 """
 from __future__ import annotations
@@ -15,7 +15,7 @@ import numpy as np
 
 from ._checks import as_array, finite_number, real_array
 
-__all__ = ["Trajectory", "Constant", "RestToRest", "CircularArc", "PathTrajectory", "Sampled", "Stack"]
+__all__ = ["Trajectory", "Constant", "RestToRest", "CircularArc", "Line", "PathTrajectory", "Sampled", "Stack"]
 
 
 class Trajectory:
@@ -88,6 +88,22 @@ class CircularArc:
         e = np.stack([np.cos(phi), np.sin(phi)], axis=1)
         de = np.stack([-np.sin(phi), np.cos(phi)], axis=1)
         return self.centre + self.radius * e, self.radius * dphi * de, -self.radius * dphi**2 * e
+
+
+class Line:
+    """Straight path p(σ) = start + σ (end − start), σ ∈ [0, 1], in any number of outputs (a point to
+    point move of one coordinate, of a point, or of several outputs at once)."""
+
+    def __init__(self, start: Sequence[float], end: Sequence[float]) -> None:
+        a = np.atleast_1d(real_array(start, "start"))
+        self.start = as_array(a, (a.size,), "start")
+        self.end = as_array(np.atleast_1d(real_array(end, "end")), (a.size,), "end")
+        self.n_outputs = a.size
+
+    def __call__(self, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        sigma = np.asarray(sigma, dtype=float)[:, None]
+        delta = self.end - self.start
+        return self.start + sigma * delta, np.zeros_like(sigma) + delta, np.zeros((sigma.shape[0], self.n_outputs))
 
 
 class PathTrajectory(Trajectory):
