@@ -116,16 +116,20 @@ def resolve_nlp_solver(nlp_solver: str, line_search: str, options: Mapping[str, 
     return "sqp" if line_search != "filter" and all(k in _SQP_SHARED for k in options) else "ipopt"
 
 
+def _nonzeros_per_node(model: Any, nx: int) -> int:
+    """Jacobian entries per node, from above: its rows (continuity 2r, outputs, constraints, and at
+    most one per variable) couple the variables of two nodes at most."""
+    return (2 * model.nq + model.n_outputs + model.n_constraints + nx) * 2 * nx
+
+
 def shooting_memory(model: Any, N: int, M: int) -> int:
     """Bytes a DMS solve of N intervals of M steps needs, estimated from above: per interval the
     workspace (the sensitivity matrices, r × (2r + 2s) each, and the (r + m)² start and iteration
     matrices) and the Jacobian values with the SQP's copies and block factor; per step the dense
     output. On the benchmark a whole solve's peak memory grew by 190 kB (N = 80) and 280 kB (N = 640)
-    per interval; this gives 266 kB per interval and 1.9 kB per step."""
-    r, m, s, ny = model.nq, model.n_constraints, model.n_inputs, model.n_outputs
-    nx = 2 * r + s
-    nnz_interval = (2 * r + ny + m) * 2 * nx
-    per_interval = 8 * (12 * r * (2 * r + 2 * s) + 8 * (r + m) ** 2 + 6 * nnz_interval)
+    per interval; this gives 292 kB per interval and 1.9 kB per step."""
+    r, m, s = model.nq, model.n_constraints, model.n_inputs
+    per_interval = 8 * (12 * r * (2 * r + 2 * s) + 8 * (r + m) ** 2 + 4 * _nonzeros_per_node(model, 2 * r + s))
     return N * per_interval + N * M * 8 * 4 * (3 * r + m)
 
 
@@ -134,9 +138,8 @@ def check_size(model: Any, N: Any, M: Any, method: str = "DMS", width: Optional[
     machine's memory (ValueError before anything is allocated). ``width``: variables per node
     (default DMS's 2r + s); the Jacobian's nonzeros are bounded by those of width² per node."""
     N, M = positive_int(N, "N"), positive_int(M, "M")
-    r, m, s, ny = model.nq, model.n_constraints, model.n_inputs, model.n_outputs
-    nx = width or 2 * r + s
-    nnz = N * (2 * r + ny + m + nx) * 2 * nx  # each node's rows couple two nodes' variables at most
+    nx = width or 2 * model.nq + model.n_inputs
+    nnz = N * _nonzeros_per_node(model, nx)
     if (N + 1) * nx > INT32_MAX or N * M > INT32_MAX or nnz > INT32_MAX:
         raise ValueError(f"N = {N}, M = {M}: the NLP's {(N + 1) * nx} variables, up to {nnz} Jacobian entries and "
                          f"{N * M} steps must stay below 2^31 (the indices of the core and of Ipopt are C ints)")
