@@ -39,17 +39,24 @@ def positive_int(x: Any, name: str, minimum: int = 1, maximum: int = INT32_MAX, 
     return int(x)
 
 
+def available_cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
 def max_threads() -> int:
     """The most threads a solve accepts: 8 per core this process may use. More never runs faster,
     and the OpenMP runtime crashes when it cannot create them (100 000 did)."""
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not on Linux
-        cores = os.cpu_count() or 1
-    return 8 * max(1, cores)
+    return 8 * available_cores()
 
 
 def thread_count(threads: Any, name: str = "threads") -> int:
+    """``threads`` checked (1 … max_threads()); None: all available cores."""
+    if threads is None:
+        return available_cores()
     return positive_int(threads, name, maximum=max_threads(), why="8 per core this process may use")
 
 

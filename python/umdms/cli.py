@@ -49,8 +49,7 @@ def _solve(args: argparse.Namespace) -> int:
     # a folder that cannot be created or written is found at once, not after the solve.
     check_size(problem.model, args.N, args.M)
     check_solver_args(args.rho_inf, args.tol, args.max_iter, "rigid", None, args.line_search, args.nlp_solver)
-    if args.threads is not None:
-        thread_count(args.threads)
+    thread_count(args.threads)
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)

@@ -17,7 +17,7 @@ from typing import Any, Mapping, Sequence, Union
 
 import numpy as np
 
-from ._checks import as_array, finite_number, real_array
+from ._checks import as_array, check_model, finite_number, real_array
 from .model import Model
 from .trajectory import Trajectory
 
@@ -114,8 +114,7 @@ class InverseDynamicsProblem:
     def __init__(self, model: Model, trajectory: Trajectory, t0: float, tf: float,
                  objective: Union[Term, Sequence[Term]], *, internal: Coefficients | None = None,
                  internal_name: str = "internal") -> None:
-        if not isinstance(model, Model):
-            raise TypeError("model must be a umdms.Model")
+        check_model(model)
         if not isinstance(trajectory, Trajectory):
             raise TypeError("trajectory must be a umdms.trajectory.Trajectory")
         if model.n_outputs != model.n_inputs:

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-import os
 import sys
 import time
 from dataclasses import dataclass
@@ -11,7 +10,7 @@ from typing import Any, Mapping, Optional
 import numpy as np
 
 from . import _core, _ipopt, _sqp
-from ._checks import INT32_MAX, finite_number, physical_memory, positive_int, thread_count
+from ._checks import INT32_MAX, available_cores, finite_number, physical_memory, positive_int, thread_count
 from .integrator import check_constraint_rank
 from .problem import InverseDynamicsProblem
 from .solution import Solution
@@ -42,11 +41,8 @@ _SQP_SHARED = _sqp.IPOPT_NAMES
 
 
 def default_threads() -> int:
-    """The cores this process may run on."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # pragma: no cover - not on Linux
-        return max(1, os.cpu_count() or 1)
+    """The cores this process may run on (the default of ``threads``)."""
+    return available_cores()
 
 
 class RigidMotion:
@@ -318,7 +314,7 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     rho, tol, max_iter, options = check_solver_args(rho_inf, tol, max_iter, initial_guess, ipopt_options,
                                                     line_search, nlp_solver)
     nlp_solver = resolve_nlp_solver(nlp_solver, line_search, options)
-    threads = default_threads() if threads is None else thread_count(threads)
+    threads = thread_count(threads)
     newton_tol = finite_number(newton_tol, "newton_tol")
     if newton_tol <= 0:
         raise ValueError("newton_tol must be > 0")

@@ -16,7 +16,7 @@ from . import _core
 from ._checks import thread_count
 from .integrator import check_constraint_rank
 from .problem import InverseDynamicsProblem
-from .shooting import check_size, check_solver_args, default_threads, resolve_nlp_solver, rigid_motion, run_nlp
+from .shooting import check_size, check_solver_args, resolve_nlp_solver, rigid_motion, run_nlp
 from .solution import Solution
 
 __all__ = ["solve_dt", "DT_IPOPT_OPTIONS", "dt_termination"]
@@ -67,7 +67,7 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
     rho, tol, max_iter, options = check_solver_args(rho_inf, tol, max_iter, initial_guess, ipopt_options,
                                                     line_search, nlp_solver)
     nlp_solver = resolve_nlp_solver(nlp_solver, line_search, options)  # DT's own Ipopt options do not count
-    threads = default_threads() if threads is None else thread_count(threads)
+    threads = thread_count(threads)
 
     t_total = time.perf_counter()
     model = problem.model
