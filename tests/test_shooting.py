@@ -38,7 +38,8 @@ def test_benchmark_solution(solution):
     assert viol[0] > 1e-2 and viol[-1] <= 1e-6
     assert sol.iterations == len(sol.history) - 1
     assert sol.internal_iterates.shape == (len(sol.history), 81)
-    assert np.all(sol.internal_iterates[0] == 0.0)  # the rigid guess: β = 0 at every node
+    # The rigid guess: β = 0 at every node, to rounding (the equilibria solve (27) for all of q).
+    assert np.max(np.abs(sol.internal_iterates[0])) < 1e-14 * peak
 
 
 def test_the_bounded_solution_does_not_depend_on_the_objective(solution):

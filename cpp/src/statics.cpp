@@ -1,6 +1,7 @@
 #include "umdms/statics.hpp"
 
 #include "format.hpp"
+#include "umdms/generalized_alpha.hpp"  // regular()
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -14,10 +15,8 @@ namespace umdms {
 using detail::sci;
 namespace {
 
-// Matrix (27) counts as singular below this reciprocal condition estimate (as the integrator's
-// iteration matrix): partial pivoting with a condition estimate instead of a full-pivoting LU, which
-// cost a third of the rigid-motion guess.
-constexpr double kSingular = 1e-13;
+// Matrix (27) is tested as the integrator's iteration matrix is, by the pivot ratio of its partial-
+// pivoting LU (regular()): the rcond() estimate took a fifth of the rigid-motion guess.
 
 double inf_norm(const Vec& x) { return x.size() ? x.lpNorm<Eigen::Infinity>() : 0.0; }
 
@@ -91,46 +90,26 @@ KinematicsResult solve_kinematics(const Model& model, ModelData& d, const Eigen:
   return out;
 }
 
-EquilibriumResult solve_static_equilibrium(const Model& model, ModelData& d, const Eigen::Ref<const Vec>& y_d,
-                                           double t, const Eigen::Ref<const Vec>& q_guess,
-                                           const NewtonSettings& s) {
+namespace {
+
+// Newton on (27) for (q, λ, u) from out.q, lam, u; fills out (with the factorized (27) once converged).
+void newton_equilibrium(const Model& model, ModelData& d, const Eigen::Ref<const Vec>& y_d, double t, Vec lam,
+                        Vec u, const NewtonSettings& s, EquilibriumResult& out) {
   const Index r = model.nq(), m = model.n_constraints(), nu = model.n_inputs(), ny = model.n_outputs();
-  EquilibriumResult out;
-  if (ny != nu) {
-    out.message = "static equilibrium needs as many outputs as inputs (n_outputs = " + std::to_string(ny) +
-                  ", n_inputs = " + std::to_string(nu) + ")";
-    return out;
-  }
-  const KinematicsResult kin = solve_kinematics(model, d, y_d, q_guess, s);
-  out.q = kin.q;
-  out.iterations = kin.iterations;
-  if (!kin.converged) {
-    out.message = kin.message;
-    out.residual = kin.residual;
-    return out;
-  }
   const Mat& A = model.input_matrix();
   const Index n = r + m + nu;
   const Vec zr = Vec::Zero(r);
-  Vec lam = Vec::Zero(m), u = Vec::Zero(nu);
   Vec F(n);
   Mat S = Mat::Zero(n, n);
-  auto assemble = [&](const Vec& q, const Vec& l, const Vec& uu, bool with_matrix) {
-    evaluate(model, d, q, zr, zr, l, t, kForces | kConstraints | kOutputs | (with_matrix ? kTangent : 0u));
+  auto assemble = [&](const Vec& q, const Vec& l, const Vec& uu) {
+    evaluate(model, d, q, zr, zr, l, t, kForces | kConstraints | kOutputs | kTangent);
     F.head(r) = d.g + d.B.transpose() * l - A * uu;
     F.segment(r, m) = d.Phi;
     F.tail(ny) = d.y - y_d;
     const double force_scale = 1.0 + std::max(inf_norm(d.g), inf_norm(A * uu));
     return std::max(inf_norm(F.head(r)) / force_scale, inf_norm(F.tail(m + ny)));
   };
-  // Multipliers and inputs at the kinematic solution by least squares, then Newton on (q, λ, u).
-  assemble(out.q, lam, u, false);
-  Mat BA(r, m + nu);
-  BA << d.B.transpose(), -A;
-  const Vec lu = BA.completeOrthogonalDecomposition().solve(-d.g);
-  lam = lu.head(m);
-  u = lu.tail(nu);
-  auto matrix27 = [&]() -> const Mat& {  // at the state of the last assemble(..., true)
+  auto matrix27 = [&]() -> const Mat& {  // at the state of the last assemble()
     S.setZero();
     S.topLeftCorner(r, r) = d.Kt;
     S.block(0, r, r, m) = d.B.transpose();
@@ -139,16 +118,13 @@ EquilibriumResult solve_static_equilibrium(const Model& model, ModelData& d, con
     S.block(r + m, 0, ny, r) = d.D;
     return S;
   };
-  double res = assemble(out.q, lam, u, true);
+  double res = assemble(out.q, lam, u);
   for (int it = 0; it < s.max_iter; ++it, ++out.iterations) {
     out.residual = res;
     if (!std::isfinite(res)) break;
-    if (res <= s.tol) {
-      out.converged = true;
-      break;
-    }
+    if (res <= s.tol) break;
     const Eigen::PartialPivLU<Mat> lu_S(matrix27());
-    if (!(lu_S.rcond() > kSingular)) {
+    if (!regular(lu_S)) {
       out.message = "matrix (27) [K_t B^T -A; B 0 0; D 0 0] is singular at this configuration";
       break;
     }
@@ -160,7 +136,7 @@ EquilibriumResult solve_static_equilibrium(const Model& model, ModelData& d, con
       q_try = out.q + alpha * step.head(r);
       l_try = lam + alpha * step.segment(r, m);
       u_try = u + alpha * step.tail(nu);
-      res_try = assemble(q_try, l_try, u_try, true);
+      res_try = assemble(q_try, l_try, u_try);
       if (std::isfinite(res_try) && res_try < res) break;
     }
     out.q = q_try;
@@ -174,7 +150,8 @@ EquilibriumResult solve_static_equilibrium(const Model& model, ModelData& d, con
   out.converged = std::isfinite(res) && res <= s.tol;
   // A residual already within tol leaves Newton no step to find a singular (27): a configuration where
   // the inputs are not determined (an output that no input moves) must not pass as an equilibrium.
-  if (out.converged && !(Eigen::PartialPivLU<Mat>(matrix27()).rcond() > kSingular)) {
+  if (out.converged) out.matrix27.compute(matrix27());
+  if (out.converged && !regular(out.matrix27)) {
     out.converged = false;
     out.message = "matrix (27) [K_t B^T -A; B 0 0; D 0 0] is singular at the equilibrium: the inputs are not "
                   "determined there (an output that no input moves, or a redundant one)";
@@ -182,6 +159,48 @@ EquilibriumResult solve_static_equilibrium(const Model& model, ModelData& d, con
   if (!out.converged && out.message.empty())
     out.message = "static equilibrium did not converge: scaled residual " + sci(res) + " after " +
                   std::to_string(out.iterations) + " iterations";
+}
+
+bool square_io(const Model& model, EquilibriumResult& out) {
+  if (model.n_outputs() == model.n_inputs()) return true;
+  out.message = "static equilibrium needs as many outputs as inputs (n_outputs = " +
+                std::to_string(model.n_outputs()) + ", n_inputs = " + std::to_string(model.n_inputs()) + ")";
+  return false;
+}
+
+}  // namespace
+
+EquilibriumResult solve_static_equilibrium(const Model& model, ModelData& d, const Eigen::Ref<const Vec>& y_d,
+                                           double t, const Eigen::Ref<const Vec>& q_guess,
+                                           const NewtonSettings& s) {
+  EquilibriumResult out;
+  if (!square_io(model, out)) return out;
+  const KinematicsResult kin = solve_kinematics(model, d, y_d, q_guess, s);
+  out.q = kin.q;
+  out.iterations = kin.iterations;
+  if (!kin.converged) {
+    out.message = kin.message;
+    out.residual = kin.residual;
+    return out;
+  }
+  // Multipliers and inputs at the kinematic solution by least squares, then Newton on (q, λ, u).
+  const Vec zr = Vec::Zero(model.nq());
+  evaluate(model, d, out.q, zr, zr, Vec::Zero(model.n_constraints()), t, kForces | kConstraints);
+  Mat BA(model.nq(), model.n_constraints() + model.n_inputs());
+  BA << d.B.transpose(), -model.input_matrix();
+  const Vec lu = BA.completeOrthogonalDecomposition().solve(-d.g);
+  newton_equilibrium(model, d, y_d, t, lu.head(model.n_constraints()), lu.tail(model.n_inputs()), s, out);
+  return out;
+}
+
+EquilibriumResult solve_static_equilibrium_near(const Model& model, ModelData& d, const Eigen::Ref<const Vec>& y_d,
+                                                double t, const Eigen::Ref<const Vec>& q,
+                                                const Eigen::Ref<const Vec>& lambda, const Eigen::Ref<const Vec>& u,
+                                                const NewtonSettings& s) {
+  EquilibriumResult out;
+  if (!square_io(model, out)) return out;
+  out.q = q;
+  newton_equilibrium(model, d, y_d, t, lambda, u, s, out);
   return out;
 }
 
@@ -203,14 +222,24 @@ EquilibriumRate equilibrium_rate(const Model& model, ModelData& d, const Eigen::
   S.block(0, r + m, r, nu) = -model.input_matrix();
   S.block(r, 0, m, r) = d.B;
   S.block(r + m, 0, ny, r) = d.D;
-  const Eigen::PartialPivLU<Mat> lu(S);
-  if (!(lu.rcond() > kSingular)) {
+  return equilibrium_rate(model, Eigen::PartialPivLU<Mat>(S), y_d_dot);
+}
+
+EquilibriumRate equilibrium_rate(const Model& model, const Eigen::PartialPivLU<Mat>& matrix27,
+                                 const Eigen::Ref<const Vec>& y_d_dot) {
+  const Index r = model.nq(), m = model.n_constraints(), nu = model.n_inputs(), ny = model.n_outputs();
+  EquilibriumRate out;
+  if (ny != nu) {
+    out.message = "equilibrium rate needs as many outputs as inputs";
+    return out;
+  }
+  if (!regular(matrix27)) {
     out.message = "matrix (27) is singular at this configuration";
     return out;
   }
-  Vec rhs = Vec::Zero(n);  // g has no explicit time dependence: g_t = 0 in (30)
+  Vec rhs = Vec::Zero(r + m + nu);  // g has no explicit time dependence: g_t = 0 in (30)
   rhs.tail(ny) = y_d_dot;
-  const Vec x = lu.solve(rhs);
+  const Vec x = matrix27.solve(rhs);
   out.q_dot = x.head(r);
   out.lambda_dot = x.segment(r, m);
   out.u_dot = x.tail(nu);
@@ -226,15 +255,19 @@ RigidMotion rigid_motion(const Model& model, ModelData& d, const Eigen::Ref<cons
   out.v = Mat::Zero(K, model.nq());
   out.u = Mat::Zero(K, model.n_inputs());
   out.lambda = Mat::Zero(K, model.n_constraints());
-  Vec guess = q_guess;
+  Vec guess = q_guess, lambda_guess, u_guess;
   for (Index k = 0; k < K; ++k) {
-    const EquilibriumResult eq = solve_static_equilibrium(model, d, Y.row(k).transpose(), t[k], guess, s);
+    // From the second node on, Newton starts at the Taylor step of (q, λ, u); the kinematics and the
+    // least-squares multipliers (a third of the work per node) only where that does not converge.
+    EquilibriumResult eq;
+    if (k > 0) eq = solve_static_equilibrium_near(model, d, Y.row(k).transpose(), t[k], guess, lambda_guess, u_guess, s);
+    if (!eq.converged) eq = solve_static_equilibrium(model, d, Y.row(k).transpose(), t[k], guess, s);
     if (!eq.converged) {
       out.failed_index = static_cast<int>(k);
       out.message = "at t = " + std::to_string(t[k]) + ": " + eq.message;
       return out;
     }
-    const EquilibriumRate rate = equilibrium_rate(model, d, eq.q, eq.lambda, Ydot.row(k).transpose(), t[k]);
+    const EquilibriumRate rate = equilibrium_rate(model, eq.matrix27, Ydot.row(k).transpose());
     if (!rate.ok) {
       out.failed_index = static_cast<int>(k);
       out.message = "at t = " + std::to_string(t[k]) + ": " + rate.message;
@@ -246,7 +279,12 @@ RigidMotion rigid_motion(const Model& model, ModelData& d, const Eigen::Ref<cons
     out.lambda.row(k) = eq.lambda.transpose();
     // The next node starts from the first-order Taylor step along the equilibrium motion: its error is
     // O(Δt²) instead of O(Δt), a Newton iteration less at most nodes.
-    if (k + 1 < K) guess = eq.q + (t[k + 1] - t[k]) * rate.q_dot;
+    if (k + 1 < K) {
+      const double dt = t[k + 1] - t[k];
+      guess = eq.q + dt * rate.q_dot;
+      lambda_guess = eq.lambda + dt * rate.lambda_dot;
+      u_guess = eq.u + dt * rate.u_dot;
+    }
   }
   out.ok = true;
   return out;

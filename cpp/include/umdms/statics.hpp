@@ -5,6 +5,8 @@
 #include <complex>
 #include <string>
 
+#include <Eigen/LU>
+
 #include "umdms/model.hpp"
 
 namespace umdms {
@@ -30,6 +32,7 @@ KinematicsResult solve_kinematics(const Model& model, ModelData& data, const Eig
 
 struct EquilibriumResult {
   Vec q, lambda, u;     // r, m, s
+  Eigen::PartialPivLU<Mat> matrix27;  // (27) factorized at (q, λ, u) once converged: the rate reuses it
   bool converged = false;
   int iterations = 0;
   double residual = 0;  // scaled |F|∞, F = (g + Bᵀλ − A u, Φ, y − y_d)
@@ -43,6 +46,13 @@ EquilibriumResult solve_static_equilibrium(const Model& model, ModelData& data,
                                            const Eigen::Ref<const Vec>& q_guess,
                                            const NewtonSettings& s = {});
 
+// The same by Newton on (27) from a guess of all of (q, λ, u) (a continuation step): no kinematics
+// first, no least-squares multipliers. converged = false where Newton fails from there.
+EquilibriumResult solve_static_equilibrium_near(const Model& model, ModelData& data,
+                                                const Eigen::Ref<const Vec>& y_d, double t,
+                                                const Eigen::Ref<const Vec>& q, const Eigen::Ref<const Vec>& lambda,
+                                                const Eigen::Ref<const Vec>& u, const NewtonSettings& s = {});
+
 struct EquilibriumRate {
   Vec q_dot, lambda_dot, u_dot;  // r, m, s
   bool ok = false;
@@ -53,6 +63,9 @@ struct EquilibriumRate {
 EquilibriumRate equilibrium_rate(const Model& model, ModelData& data, const Eigen::Ref<const Vec>& q,
                                  const Eigen::Ref<const Vec>& lambda, const Eigen::Ref<const Vec>& y_d_dot,
                                  double t);
+// The same from (27) factorized at that equilibrium (EquilibriumResult::matrix27): one solve.
+EquilibriumRate equilibrium_rate(const Model& model, const Eigen::PartialPivLU<Mat>& matrix27,
+                                 const Eigen::Ref<const Vec>& y_d_dot);
 
 struct RigidMotion {
   Mat q, v, u, lambda;  // K × r, K × r, K × s, K × m: one row per time
