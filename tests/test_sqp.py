@@ -284,6 +284,22 @@ def test_sqp_and_ipopt_take_the_same_iterates_on_the_benchmark():
     assert sqp.output_error()["nodes_max"] <= 1e-10
 
 
+def test_multipliers_are_re_estimated_from_ten_times_tol():
+    """Both solvers get recalc_y_feas_tol = 10·tol unless the call names it: the iterate whose
+    violation passes the test gets least-squares multipliers, and with them its dual test, one
+    iteration before Ipopt's own 1e-6 lets it (N = 40, M = 5), at the same solution to the tolerance."""
+    ours = umdms.solve_dms(PROBLEM, N=40, M=5, threads=2, tol=1e-6, progress=False)
+    ipopts = umdms.solve_dms(PROBLEM, N=40, M=5, threads=2, tol=1e-6, progress=False,
+                             ipopt_options={"recalc_y_feas_tol": 1e-6})
+    assert ours.success and ipopts.success
+    assert ours.settings["solver_options"]["recalc_y_feas_tol"] == pytest.approx(1e-5, rel=1e-15)
+    assert ipopts.settings["solver_options"]["recalc_y_feas_tol"] == 1e-6
+    assert ours.iterations == ipopts.iterations - 1
+    assert ours.history[-1]["inf_pr"] <= 1e-6 and ours.history[-1]["inf_du"] <= 1e-6
+    assert np.max(np.abs(ours.u_nodes - ipopts.u_nodes)) <= 1e-5 * np.max(np.abs(ipopts.u_nodes))
+    assert ours.objective == pytest.approx(ipopts.objective, rel=1e-6)
+
+
 def test_sqp_one_and_two_threads_are_equal():
     one = umdms.solve_dms(PROBLEM, N=30, M=5, threads=1, progress=False, nlp_solver="sqp")
     two = umdms.solve_dms(PROBLEM, N=30, M=5, threads=2, progress=False, nlp_solver="sqp")
