@@ -284,6 +284,33 @@ def test_bad_arguments_raise_before_any_work(kwargs, error, match):
         umdms.solve_dms(PROBLEM, progress=False, **kwargs)
 
 
+@pytest.mark.parametrize("version", ["v2", "v1"])
+def test_the_memory_check_sees_a_cgroup_limit(tmp_path, monkeypatch, version):
+    """In a container or CI job the cgroup's limit, not the host's memory, is what a solve may use:
+    past it the process is killed. A fake cgroup tree of 1 GB (its parent unlimited) must refuse a
+    solve that needs 1.5 GB, and an unlimited one must not count."""
+    from umdms import _checks
+    from umdms.shooting import shooting_memory
+    if version == "v2":
+        (tmp_path / "ci" / "job").mkdir(parents=True)
+        (tmp_path / "ci" / "job" / "memory.max").write_text("1000000000\n")
+        (tmp_path / "ci" / "memory.max").write_text("max\n")
+        (tmp_path / "self").write_text("0::/ci/job\n")
+    else:
+        (tmp_path / "memory" / "docker" / "abc").mkdir(parents=True)
+        (tmp_path / "memory" / "docker" / "abc" / "memory.limit_in_bytes").write_text("1000000000\n")
+        (tmp_path / "memory" / "memory.limit_in_bytes").write_text("9223372036854771712\n")  # unlimited
+        (tmp_path / "self").write_text("5:cpu,cpuacct:/docker/abc\n4:memory:/docker/abc\n")
+    monkeypatch.setattr(_checks, "CGROUP_ROOT", str(tmp_path))
+    monkeypatch.setattr(_checks, "SELF_CGROUP", str(tmp_path / "self"))
+    assert _checks.memory_limit() == min(10**9, _checks.physical_memory())
+    assert 10**9 < shooting_memory(PROBLEM.model, 5000, 5) < _checks.physical_memory()
+    with pytest.raises(ValueError, match=r"needs about 1\.\d+ GB of memory, more than this machine's 1 GB"):
+        umdms.solve_dms(PROBLEM, N=5000, M=5, progress=False)
+    (tmp_path / "self").write_text("0::/\n")  # no limit: the physical memory again
+    assert _checks.memory_limit() == _checks.physical_memory()
+
+
 def test_bad_problems_raise():
     model, traj = PROBLEM.model, PROBLEM.trajectory
     with pytest.raises(ValueError, match="t0 must be < tf"):

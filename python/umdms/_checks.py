@@ -68,6 +68,51 @@ def physical_memory() -> int:
         return 0
 
 
+CGROUP_ROOT, SELF_CGROUP = "/sys/fs/cgroup", "/proc/self/cgroup"  # module attributes: tests move them
+
+
+def _cgroup_limits() -> list[int]:
+    """The memory limits (bytes) of this process's cgroup and its parents, v2 (memory.max) and v1
+    (memory/memory.limit_in_bytes); "max" and v1's near-2⁶³ "unlimited" are no limit."""
+    root = CGROUP_ROOT
+    try:
+        with open(SELF_CGROUP, encoding="ascii", errors="replace") as fh:
+            lines = fh.read().splitlines()
+    except OSError:
+        return []
+    candidates = []
+    for line in lines:
+        hier, _, path = line.partition(":")[2].partition(":")
+        path = path.strip("/")
+        if hier == "":  # v2: 0::/path
+            base, name = root, "memory.max"
+        elif "memory" in hier.split(","):
+            base, name = os.path.join(root, "memory"), "memory.limit_in_bytes"
+        else:
+            continue
+        parts = path.split("/") if path else []
+        # Inside a cgroup namespace the process's own cgroup is mounted as the root: try both.
+        for depth in range(len(parts), -1, -1):
+            candidates.append(os.path.join(base, *parts[:depth], name))
+    limits = []
+    for file in dict.fromkeys(candidates):
+        try:
+            with open(file, encoding="ascii") as fh:
+                text = fh.read().strip()
+        except OSError:
+            continue
+        if text.isdigit() and int(text) < 2**62:
+            limits.append(int(text))
+    return limits
+
+
+def memory_limit() -> int:
+    """Bytes this process may use: physical memory, or less where a cgroup (a container, a CI job)
+    limits it; 0 where neither says. A solve past the cgroup's limit is killed, not refused."""
+    limits = [b for b in [physical_memory(), *_cgroup_limits()] if b > 0]
+    return min(limits) if limits else 0
+
+
 def real_array(x: Any, name: str) -> np.ndarray:
     """x as a float64 array; TypeError naming the argument for None, strings or other non-numbers."""
     try:

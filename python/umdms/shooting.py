@@ -10,7 +10,7 @@ from typing import Any, Mapping, Optional
 import numpy as np
 
 from . import _core, _ipopt, _sqp
-from ._checks import INT32_MAX, available_cores, finite_number, physical_memory, positive_int, thread_count
+from ._checks import INT32_MAX, available_cores, finite_number, memory_limit, positive_int, thread_count
 from .integrator import check_constraint_rank
 from .problem import InverseDynamicsProblem
 from .solution import Solution
@@ -146,10 +146,10 @@ def check_size(model: Any, N: Any, M: Any, method: str = "DMS", width: Optional[
     if (N + 1) * nx > INT32_MAX or N * M > INT32_MAX or nnz > INT32_MAX:
         raise ValueError(f"N = {N}, M = {M}: the NLP's {(N + 1) * nx} variables, up to {nnz} Jacobian entries and "
                          f"{N * M} steps must stay below 2^31 (the indices of the core and of Ipopt are C ints)")
-    need, have = shooting_memory(model, N, M), physical_memory()
+    need, have = shooting_memory(model, N, M), memory_limit()
     if have and need > have:
         raise ValueError(f"N = {N}, M = {M}: the {method} NLP needs about {need / 1e9:.3g} GB of memory, more than "
-                         f"this machine's {have / 1e9:.3g} GB")
+                         f"this machine's {have / 1e9:.3g} GB (physical memory, or the cgroup's limit)")
     return N, M
 
 
