@@ -318,6 +318,19 @@ def test_ipopt_takes_over_where_the_sqp_linear_algebra_fails(monkeypatch):
     assert "the SQP failed (Error in step computation. (test)); solved again with Ipopt (full steps)" in sol.message
 
 
+def test_where_the_sqp_iteration_meets_unevaluable_points_the_filter_takes_over(monkeypatch):
+    """Ipopt's full steps would retrace a full-step iteration that failed because the NLP could not be
+    evaluated along its step (N = 10 spent 13 s so): the filter line search is next."""
+    def failed(*args, **kwargs):
+        return -3, np.array(args[5], copy=True), float("nan"), f"Error in step computation. {_sqp.EVALUATION_FAILED}"
+
+    monkeypatch.setattr(_sqp, "solve", failed)
+    sol = umdms.solve_dms(PROBLEM, N=20, M=5, threads=1, progress=False)
+    assert sol.success and sol.settings["nlp_solver"] == "ipopt"
+    assert "solved again with Ipopt's filter line search" in sol.message
+    assert "full steps" not in sol.message
+
+
 def test_which_solver_auto_picks():
     assert resolve_nlp_solver("auto", "auto", {}) == "sqp"
     assert resolve_nlp_solver("auto", "auto", {"tol": 1e-8, "max_iter": 5}) == "sqp"

@@ -47,6 +47,10 @@ _INTEGER_MINIMUM = {"max_iter": 0, "acceptable_iter": 0, "limited_memory_max_his
                     "limited_memory_max_skipping": 1, "refine": 0, "max_step_halvings": 0}
 _REAL_NONNEGATIVE = ("nlp_scaling_min_value",)
 _MESSAGES = _ipopt.STATUS  # the same statuses, worded as Ipopt words them
+# Status −3 has two causes here: the KKT solve failed (Ipopt's linear algebra may still succeed), or
+# the iteration reached points where the NLP cannot be evaluated (Ipopt's full steps would retrace
+# them); the message ends in this where it is the second.
+EVALUATION_FAILED = "The NLP evaluation failed along the step."
 
 
 # Products of long vectors without BLAS. numpy hands dot products beyond ~10⁴ entries and every
@@ -215,7 +219,7 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
                 break
             dx, lam_new = 0.5 * dx, 0.5 * (lam + lam_new)
         else:
-            return -3, x, f / df, _MESSAGES[-3] + " The NLP evaluation failed along the step."
+            return -3, x, f / df, f"{_MESSAGES[-3]} {EVALUATION_FAILED}"
         previous = (dx, g, jac)
         x, lam = x + dx, lam_new
         f, g, c, jac = scaled(out_new)

@@ -241,7 +241,8 @@ def run_nlp(nlp: Any, x0: np.ndarray, n_blocks: int, block: int, internal: np.nd
     previous = ""
     for solver, extra in attempts:
         full_steps = solver == "sqp" or extra.get("accept_every_trial_step") == "yes"
-        if previous == "the SQP" and status != -3 and full_steps:
+        sqp_iteration_failed = status != -3 or _sqp.EVALUATION_FAILED in message
+        if previous == "the SQP" and sqp_iteration_failed and full_steps:
             continue  # the full-step iteration failed, not the SQP's linear algebra: Ipopt would retrace it
         if previous:
             what = "Ipopt (full steps)" if full_steps else "Ipopt's filter line search"
