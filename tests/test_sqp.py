@@ -211,7 +211,7 @@ def test_sqp_retraces_ipopts_full_step_iterates():
     tol = {"tol": 1e-10, "constr_viol_tol": 1e-10}
     iterates = {"sqp": [], "ipopt": []}
     x0 = np.linspace(0.1, 0.6, n)
-    st_s, x_s, *_ = _sqp.solve(n, 2, rows, cols, evaluate, x0, tol,
+    st_s, x_s, *_ = _sqp.solve(n, 2, rows, cols, evaluate, x0, {**tol, "least_squares_test": 0},
                                lambda it, f, pr, du, x: iterates["sqp"].append((x.copy(), pr, du)) or True)
     options = {"sb": "yes", "print_level": 0, "max_iter": 50, "accept_every_trial_step": "yes",
                "hessian_approximation": "limited-memory", **DEFAULT_IPOPT_OPTIONS, **tol}
@@ -268,8 +268,10 @@ def test_sqp_reports_iteration_limits_and_failed_evaluations():
     assert status == -13 and seen == [(0, False), (1, False), (2, True)]
 
 
-def test_sqp_and_ipopt_take_the_same_iterates_on_the_benchmark():
-    """The SQP is Ipopt's full-step iteration: same history, same solution, fewer seconds."""
+def test_sqp_and_ipopt_take_the_same_iterates_on_the_benchmark(monkeypatch):
+    """The SQP is Ipopt's full-step iteration: same history, same solution, fewer seconds (with Ipopt's
+    own convergence test: the least-squares one can only stop it earlier, tested below)."""
+    monkeypatch.setitem(_sqp.DEFAULTS, "least_squares_test", 0)
     sqp = umdms.solve_dms(PROBLEM, N=40, M=5, threads=2, progress=False, nlp_solver="sqp")
     ipopt = umdms.solve_dms(PROBLEM, N=40, M=5, threads=2, progress=False, nlp_solver="ipopt")
     assert sqp.success and ipopt.success and sqp.settings["nlp_solver"] == "sqp"
@@ -284,20 +286,23 @@ def test_sqp_and_ipopt_take_the_same_iterates_on_the_benchmark():
     assert sqp.output_error()["nodes_max"] <= 1e-10
 
 
-def test_multipliers_are_re_estimated_from_ten_times_tol():
-    """Both solvers get recalc_y_feas_tol = 10·tol unless the call names it: the iterate whose
-    violation passes the test gets least-squares multipliers, and with them its dual test, one
-    iteration before Ipopt's own 1e-6 lets it (N = 40, M = 5), at the same solution to the tolerance."""
-    ours = umdms.solve_dms(PROBLEM, N=40, M=5, threads=2, tol=1e-6, progress=False)
-    ipopts = umdms.solve_dms(PROBLEM, N=40, M=5, threads=2, tol=1e-6, progress=False,
-                             ipopt_options={"recalc_y_feas_tol": 1e-6})
-    assert ours.success and ipopts.success
-    assert ours.settings["solver_options"]["recalc_y_feas_tol"] == pytest.approx(1e-5, rel=1e-15)
-    assert ipopts.settings["solver_options"]["recalc_y_feas_tol"] == 1e-6
-    assert ours.iterations == ipopts.iterations - 1
-    assert ours.history[-1]["inf_pr"] <= 1e-6 and ours.history[-1]["inf_du"] <= 1e-6
-    assert np.max(np.abs(ours.u_nodes - ipopts.u_nodes)) <= 1e-5 * np.max(np.abs(ipopts.u_nodes))
-    assert ours.objective == pytest.approx(ipopts.objective, rel=1e-6)
+def test_a_feasible_iterate_is_also_tested_with_its_least_squares_multipliers(monkeypatch):
+    """Where an iterate passes the primal tests but not the dual one with the QP's multipliers, the SQP
+    tests it again with least-squares multipliers, which stay out of the iteration: the iterates are
+    Ipopt's, and the solve stops where they certify the tolerance (N = 40, M = 5: one iteration and
+    one evaluation before Ipopt's own test), at the same solution to the tolerance."""
+    ours = umdms.solve_dms(PROBLEM, N=40, M=5, threads=2, tol=1e-6, progress=False, nlp_solver="sqp")
+    ipopt = umdms.solve_dms(PROBLEM, N=40, M=5, threads=2, tol=1e-6, progress=False, nlp_solver="ipopt")
+    monkeypatch.setitem(_sqp.DEFAULTS, "least_squares_test", 0)
+    plain = umdms.solve_dms(PROBLEM, N=40, M=5, threads=2, tol=1e-6, progress=False, nlp_solver="sqp")
+    assert ours.success and ipopt.success and plain.success
+    assert plain.iterations == ipopt.iterations == ours.iterations + 1
+    k = ours.iterations
+    assert np.max(np.abs(ours.internal_iterates - plain.internal_iterates[:k + 1])) <= 1e-12
+    assert ours.history[k]["inf_pr"] <= 1e-6 and ours.history[k]["inf_du"] <= 1e-6
+    assert plain.history[k]["inf_du"] > 1e-6  # Ipopt's test at the same iterate fails
+    assert np.max(np.abs(ours.u_nodes - ipopt.u_nodes)) <= 1e-5 * np.max(np.abs(ipopt.u_nodes))
+    assert ours.objective == pytest.approx(ipopt.objective, rel=1e-6)
 
 
 def test_sqp_one_and_two_threads_are_equal():

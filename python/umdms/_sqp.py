@@ -15,7 +15,10 @@ does (objective and each constraint by min(1, 100/‖gradient‖∞) at x0); the
 iteration sees, and the convergence
 test is Ipopt's: scaled ‖c‖∞ ≤ tol and scaled ‖∇ₓL‖∞ / s_d ≤ tol (s_d = max(100, ‖λ‖₁/m)/100), the
 unscaled ‖c‖∞ ≤ constr_viol_tol and ‖∇ₓL‖∞ ≤ dual_inf_tol. The progress callback gets the scaled
-violation and dual infeasibility, as from Ipopt. Ipopt's acceptable stop (status 1: 15 iterates in a
+violation and dual infeasibility, as from Ipopt. One test is ours (``least_squares_test``, on by
+default): an iterate that passes the primal tests but not the dual one is tested again with its
+least-squares multipliers, which do not enter the iteration; it can only stop a solve earlier than
+Ipopt would (N = 80, M = 5: after 3 iterations instead of 4). Ipopt's acceptable stop (status 1: 15 iterates in a
 row within the acceptable tolerances), its reset of the memory after 2 skipped updates and its
 divergence test are here too.
 
@@ -39,12 +42,14 @@ DEFAULTS = {"tol": 1e-8, "constr_viol_tol": 1e-4, "dual_inf_tol": 1.0, "max_iter
             "acceptable_tol": 1e-6, "acceptable_iter": 15, "acceptable_constr_viol_tol": 1e-2,
             "acceptable_dual_inf_tol": 1e10, "limited_memory_max_history": 6, "limited_memory_max_skipping": 2,
             "nlp_scaling_max_gradient": 100.0, "nlp_scaling_min_value": 1e-8, "recalc_y_feas_tol": 1e-6,
-            "diverging_iterates_tol": 1e20, "refine": 10, "max_step_halvings": 10}
-# The options above that are Ipopt's too (same meaning); "refine" and "max_step_halvings" are ours.
-IPOPT_NAMES = tuple(k for k in DEFAULTS if k not in ("refine", "max_step_halvings"))
+            "diverging_iterates_tol": 1e20, "refine": 10, "max_step_halvings": 10, "least_squares_test": 1}
+# The options above that are Ipopt's too (same meaning); the last three are ours.
+_OURS = ("refine", "max_step_halvings", "least_squares_test")
+IPOPT_NAMES = tuple(k for k in DEFAULTS if k not in _OURS)
 # The least value of each option, with Ipopt's bounds; > 0 where the option must be positive.
 _INTEGER_MINIMUM = {"max_iter": 0, "acceptable_iter": 0, "limited_memory_max_history": 0,
-                    "limited_memory_max_skipping": 1, "refine": 0, "max_step_halvings": 0}
+                    "limited_memory_max_skipping": 1, "refine": 0, "max_step_halvings": 0, "least_squares_test": 0}
+_INTEGER_MAXIMUM = {"least_squares_test": 1}
 _REAL_NONNEGATIVE = ("nlp_scaling_min_value",)
 _MESSAGES = _ipopt.STATUS  # the same statuses, worded as Ipopt words them
 # Status −3 has two causes here: the KKT solve failed (Ipopt's linear algebra may still succeed), or
@@ -115,7 +120,8 @@ def check_options(options: Mapping[str, Any]) -> dict[str, Any]:
             continue
         name = f"ipopt_options[{key!r}]"
         if key in _INTEGER_MINIMUM:
-            out[key] = positive_int(value, name, minimum=_INTEGER_MINIMUM[key])
+            out[key] = positive_int(value, name, minimum=_INTEGER_MINIMUM[key],
+                                    **({"maximum": _INTEGER_MAXIMUM[key]} if key in _INTEGER_MAXIMUM else {}))
         else:  # Ipopt's real options here all allow +inf as their upper end
             if isinstance(value, bool) or not isinstance(value, numbers.Real):
                 raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
@@ -187,13 +193,24 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
         if previous is not None:
             step, g_old, jac_old = previous
             memory.update(step, g - g_old + jt(jac - jac_old, lam))
-        inf_pr = float(np.abs(c).max())
+        inf_pr, viol = float(np.abs(c).max()), float(np.abs(c / dc).max())  # scaled, unscaled
         inf_du = float(np.abs(g + kkt.multiply_transpose(lam)).max())
         s_d = max(100.0, float(np.abs(lam).sum()) / m) / 100.0
+        error = max(inf_pr, inf_du / s_d)
+        if (opts["least_squares_test"] and error > opts["tol"] and inf_pr <= opts["tol"]
+                and viol <= opts["constr_viol_tol"]):
+            # Feasible to the tolerance, but the multipliers Ipopt has here are the QP's, whose dual
+            # infeasibility reflects the L-BFGS matrix more than the iterate. Test again with this
+            # iterate's least-squares multipliers (its factorization is at hand); they stay out of
+            # the iteration, which remains Ipopt's, so this can only stop it earlier.
+            lam_ls = kkt.least_squares_multipliers(g, int(opts["refine"]))
+            inf_du_ls = float(np.abs(g + kkt.multiply_transpose(lam_ls)).max())
+            s_d_ls = max(100.0, float(np.abs(lam_ls).sum()) / m) / 100.0
+            if max(inf_pr, inf_du_ls / s_d_ls) <= opts["tol"] and inf_du_ls / df <= opts["dual_inf_tol"]:
+                lam, inf_du, s_d, error = lam_ls, inf_du_ls, s_d_ls, max(inf_pr, inf_du_ls / s_d_ls)
         if intermediate is not None and not intermediate(it, f / df, inf_pr, inf_du, x):
             return 5, x, f / df, _MESSAGES[5]
-        viol, dual = float(np.abs(c / dc).max()), inf_du / df  # unscaled
-        error = max(inf_pr, inf_du / s_d)
+        dual = inf_du / df  # unscaled
         if error <= opts["tol"] and viol <= opts["constr_viol_tol"] and dual <= opts["dual_inf_tol"]:
             return 0, x, f / df, _MESSAGES[0]
         ok = (error <= opts["acceptable_tol"] and viol <= opts["acceptable_constr_viol_tol"]

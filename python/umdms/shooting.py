@@ -32,13 +32,6 @@ DEFAULT_IPOPT_OPTIONS = {"mumps_permuting_scaling": 0, "mumps_scaling": 0, "mump
 # and 4 to 13 for M = 1 … 10. Should full steps fail, the solve restarts with the filter.
 LINE_SEARCH = {"auto": ({"accept_every_trial_step": "yes"}, {}), "none": ({"accept_every_trial_step": "yes"},),
                "filter": ({},)}
-# Least-squares multipliers (Ipopt's recalc_y, on by default for limited memory) from a scaled
-# ‖c‖₁ below 10·tol, not Ipopt's fixed 1e-6 (= 100·tol at its default tol 1e-8). With 1e-6 at tol 1e-6
-# an iterate whose ‖c‖∞ already passes the test kept its QP multipliers, and with them a dual
-# infeasibility of ~30, for one more iteration and evaluation. Over N = 20 … 320, M = 1, 3, 5, 10,
-# ρ∞ = 0.5, 0.8, 1: fewer iterations in 16 of 57 cases (N = 80, M = 5: 4 → 3), more in none; at
-# tol = 1e-8, 1e-9 the same iterations as 1e-6. The solver sees it as an ordinary option.
-RECALC_Y_FEAS_TOL_PER_TOL = 10.0
 # nlp_solver: "ipopt", "sqp" (umdms._sqp: Ipopt's full-step iteration on a block-tridiagonal KKT solve,
 # same iterates; Ipopt takes over where it fails), or "auto": the SQP unless the call asks for Ipopt
 # itself (line_search="filter", or an ipopt_options key the SQP does not share).
@@ -257,7 +250,7 @@ def run_nlp(nlp: Any, x0: np.ndarray, n_blocks: int, block: int, internal: np.nd
             print(banner + (", SQP" if solver == "sqp" else ", Ipopt"), flush=True)
         driver.t_start = time.perf_counter()
         budget = max_iter - used
-        ours = {"tol": tol, "constr_viol_tol": tol, "recalc_y_feas_tol": RECALC_Y_FEAS_TOL_PER_TOL * tol}
+        ours = {"tol": tol, "constr_viol_tol": tol}
         if solver == "sqp":
             settings = {**ours, "max_iter": budget,
                         **{k: v for k, v in options.items() if k in _SQP_SHARED and k != "max_iter"}}
@@ -304,7 +297,8 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     ``line_search``: "auto" (full steps, and Ipopt's filter line search from the same guess if they
     fail), "filter" (Ipopt's default globalization only) or "none" (full steps only).
     ``nlp_solver``: "ipopt"; "sqp": Ipopt's full-step iteration (same L-BFGS update, multiplier
-    estimate, scaling and convergence test: the same iterates) on a block-tridiagonal KKT solve in O(N),
+    estimate, scaling and convergence test: the same iterates; its test also tries least-squares
+    multipliers at a feasible iterate, which can stop it an iteration earlier) on a block-tridiagonal KKT solve in O(N),
     ~5× faster than Ipopt's own work at N = 80; where it fails (its linear algebra loses accuracy beyond
     N ≈ 640), Ipopt takes over; "auto" (default): "sqp", unless line_search="filter" or
     ``ipopt_options`` holds an option only Ipopt knows. ``ipopt_options`` are checked before any work
