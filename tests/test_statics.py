@@ -70,15 +70,17 @@ def test_equilibrium_rate_is_the_time_derivative_of_the_equilibrium():
 def test_rigid_motion_continuation_equals_independent_equilibria(n_nodes):
     """rigid_motion continues Newton from the Taylor step of (q, λ, u) node to node (5 nodes: long
     steps, where it may fall back to the kinematics first); each node must be the equilibrium and rate
-    that a solve from the reference configuration finds on its own."""
+    that the kinematics-first solve finds on its own, chained from the reference configuration."""
     from umdms.shooting import rigid_motion
     bench = umdms.examples.cart_three_arms_problem()
     problem = umdms.InverseDynamicsProblem(with_gravity(), bench.trajectory, bench.t0, bench.tf, bench.terms)
     t = np.linspace(problem.t0, problem.tf, n_nodes)
     Y, Yd, _ = problem.trajectory.evaluate(t)
     rigid = rigid_motion(problem, t)
+    q_guess = problem.model.q_ref
     for k in range(n_nodes):
-        eq = umdms.static_equilibrium(problem.model, Y[k], t[k], q_guess=rigid.q[k])
+        eq = umdms.static_equilibrium(problem.model, Y[k], t[k], q_guess=q_guess)
+        q_guess = eq.q
         q_dot, lam_dot, u_dot = umdms.equilibrium_rate(problem.model, eq, Yd[k], t[k])
         assert np.max(np.abs(rigid.q[k] - eq.q)) < 1e-11
         assert np.max(np.abs(rigid.u[k] - eq.u)) < 1e-9 * (1 + np.max(np.abs(eq.u)))

@@ -199,6 +199,10 @@ EquilibriumResult solve_static_equilibrium_near(const Model& model, ModelData& d
                                                 const NewtonSettings& s) {
   EquilibriumResult out;
   if (!square_io(model, out)) return out;
+  if (q.size() != model.nq() || lambda.size() != model.n_constraints() || u.size() != model.n_inputs()) {
+    out.message = "the guess of (q, lambda, u) has the wrong sizes";
+    return out;
+  }
   out.q = q;
   newton_equilibrium(model, d, y_d, t, lambda, u, s, out);
   return out;
@@ -231,6 +235,10 @@ EquilibriumRate equilibrium_rate(const Model& model, const Eigen::PartialPivLU<M
   EquilibriumRate out;
   if (ny != nu) {
     out.message = "equilibrium rate needs as many outputs as inputs";
+    return out;
+  }
+  if (matrix27.rows() != r + m + nu) {  // e.g. the matrix27 of an equilibrium that did not converge
+    out.message = "matrix (27) is not factorized for this model";
     return out;
   }
   if (!regular(matrix27)) {

@@ -97,9 +97,9 @@ def _cgroup_limits() -> list[int]:
     limits = []
     for file in dict.fromkeys(candidates):
         try:
-            with open(file, encoding="ascii") as fh:
+            with open(file, encoding="ascii", errors="replace") as fh:
                 text = fh.read().strip()
-        except OSError:
+        except (OSError, ValueError):
             continue
         if text.isdigit() and int(text) < 2**62:
             limits.append(int(text))

@@ -188,7 +188,8 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
             return -3, x, f / df, _MESSAGES[-3] + " The constraint Jacobian is rank-deficient."
         # Ipopt's order at a new iterate: least-squares multipliers once feasible (recalc_y, scaled
         # 1-norm), then the quasi-Newton pair with those multipliers, then the convergence test.
-        if previous is not None and float(np.abs(c).sum()) < opts["recalc_y_feas_tol"]:
+        recalculated = previous is not None and float(np.abs(c).sum()) < opts["recalc_y_feas_tol"]
+        if recalculated:
             lam = kkt.least_squares_multipliers(g, int(opts["refine"]))
         if previous is not None:
             step, g_old, jac_old = previous
@@ -197,7 +198,7 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
         inf_du = float(np.abs(g + kkt.multiply_transpose(lam)).max())
         s_d = max(100.0, float(np.abs(lam).sum()) / m) / 100.0
         error = max(inf_pr, inf_du / s_d)
-        if (opts["least_squares_test"] and error > opts["tol"] and inf_pr <= opts["tol"]
+        if (opts["least_squares_test"] and not recalculated and error > opts["tol"] and inf_pr <= opts["tol"]
                 and viol <= opts["constr_viol_tol"]):
             # Feasible to the tolerance, but the multipliers Ipopt has here are the QP's, whose dual
             # infeasibility reflects the L-BFGS matrix more than the iterate. Test again with this
