@@ -54,7 +54,7 @@ _REAL_NONNEGATIVE = ("nlp_scaling_min_value",)
 _MESSAGES = _ipopt.STATUS  # the same statuses, worded as Ipopt words them
 # Status −3 has two causes here: the KKT solve failed (Ipopt's linear algebra may still succeed), or
 # the iteration reached points where the NLP cannot be evaluated (Ipopt's full steps would retrace
-# them); the message ends in this where it is the second.
+# them); where it is the second, the message holds this (run_nlp then skips Ipopt's full steps).
 EVALUATION_FAILED = "The NLP evaluation failed along the step."
 
 
