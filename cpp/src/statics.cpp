@@ -92,6 +92,17 @@ KinematicsResult solve_kinematics(const Model& model, ModelData& d, const Eigen:
 
 namespace {
 
+// Matrix (27) [K_t Bᵀ −A; B 0 0; D 0 0] from data evaluated with kTangent | kConstraints | kOutputs.
+void assemble_matrix27(const Model& model, const ModelData& d, Mat& S) {
+  const Index r = model.nq(), m = model.n_constraints(), nu = model.n_inputs(), ny = model.n_outputs();
+  S.setZero(r + m + nu, r + m + nu);
+  S.topLeftCorner(r, r) = d.Kt;
+  S.block(0, r, r, m) = d.B.transpose();
+  S.block(0, r + m, r, nu) = -model.input_matrix();
+  S.block(r, 0, m, r) = d.B;
+  S.block(r + m, 0, ny, r) = d.D;
+}
+
 // Newton on (27) for (q, λ, u) from out.q, lam, u; fills out (with the factorized (27) once converged).
 void newton_equilibrium(const Model& model, ModelData& d, const Eigen::Ref<const Vec>& y_d, double t, Vec lam,
                         Vec u, const NewtonSettings& s, EquilibriumResult& out) {
@@ -110,12 +121,7 @@ void newton_equilibrium(const Model& model, ModelData& d, const Eigen::Ref<const
     return std::max(inf_norm(F.head(r)) / force_scale, inf_norm(F.tail(m + ny)));
   };
   auto matrix27 = [&]() -> const Mat& {  // at the state of the last assemble()
-    S.setZero();
-    S.topLeftCorner(r, r) = d.Kt;
-    S.block(0, r, r, m) = d.B.transpose();
-    S.block(0, r + m, r, nu) = -A;
-    S.block(r, 0, m, r) = d.B;
-    S.block(r + m, 0, ny, r) = d.D;
+    assemble_matrix27(model, d, S);
     return S;
   };
   double res = assemble(out.q, lam, u);
@@ -211,7 +217,7 @@ EquilibriumResult solve_static_equilibrium_near(const Model& model, ModelData& d
 EquilibriumRate equilibrium_rate(const Model& model, ModelData& d, const Eigen::Ref<const Vec>& q,
                                  const Eigen::Ref<const Vec>& lambda, const Eigen::Ref<const Vec>& y_d_dot,
                                  double t) {
-  const Index r = model.nq(), m = model.n_constraints(), nu = model.n_inputs(), ny = model.n_outputs();
+  const Index r = model.nq(), nu = model.n_inputs(), ny = model.n_outputs();
   EquilibriumRate out;
   if (ny != nu) {
     out.message = "equilibrium rate needs as many outputs as inputs";
@@ -219,13 +225,8 @@ EquilibriumRate equilibrium_rate(const Model& model, ModelData& d, const Eigen::
   }
   const Vec zr = Vec::Zero(r);
   evaluate(model, d, q, zr, zr, lambda, t, kTangent | kConstraints | kOutputs);
-  const Index n = r + m + nu;
-  Mat S = Mat::Zero(n, n);
-  S.topLeftCorner(r, r) = d.Kt;
-  S.block(0, r, r, m) = d.B.transpose();
-  S.block(0, r + m, r, nu) = -model.input_matrix();
-  S.block(r, 0, m, r) = d.B;
-  S.block(r + m, 0, ny, r) = d.D;
+  Mat S;
+  assemble_matrix27(model, d, S);
   return equilibrium_rate(model, Eigen::PartialPivLU<Mat>(S), y_d_dot);
 }
 
