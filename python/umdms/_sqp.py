@@ -194,9 +194,12 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
         if previous is not None:
             step, g_old, jac_old = previous
             memory.update(step, g - g_old + jt(jac - jac_old, lam))
+        def dual_infeasibility(y: np.ndarray) -> tuple[float, float]:
+            """‖∇ₓL‖∞ (scaled) for multipliers y, and Ipopt's scaling s_d of it in the test."""
+            return float(np.abs(g + kkt.multiply_transpose(y)).max()), max(100.0, float(np.abs(y).sum()) / m) / 100.0
+
         inf_pr, viol = float(np.abs(c).max()), float(np.abs(c / dc).max())  # scaled, unscaled
-        inf_du = float(np.abs(g + kkt.multiply_transpose(lam)).max())
-        s_d = max(100.0, float(np.abs(lam).sum()) / m) / 100.0
+        inf_du, s_d = dual_infeasibility(lam)
         error = max(inf_pr, inf_du / s_d)
         if (opts["least_squares_test"] and not recalculated and error > opts["tol"] and inf_pr <= opts["tol"]
                 and viol <= opts["constr_viol_tol"]):
@@ -205,8 +208,7 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
             # iterate's least-squares multipliers (its factorization is at hand); they stay out of
             # the iteration, which remains Ipopt's, so this can only stop it earlier.
             lam_ls = kkt.least_squares_multipliers(g, int(opts["refine"]))
-            inf_du_ls = float(np.abs(g + kkt.multiply_transpose(lam_ls)).max())
-            s_d_ls = max(100.0, float(np.abs(lam_ls).sum()) / m) / 100.0
+            inf_du_ls, s_d_ls = dual_infeasibility(lam_ls)
             if max(inf_pr, inf_du_ls / s_d_ls) <= opts["tol"] and inf_du_ls / df <= opts["dual_inf_tol"]:
                 lam, inf_du, s_d, error = lam_ls, inf_du_ls, s_d_ls, max(inf_pr, inf_du_ls / s_d_ls)
         if intermediate is not None and not intermediate(it, f / df, inf_pr, inf_du, x):
