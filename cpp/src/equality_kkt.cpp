@@ -344,10 +344,25 @@ EqualityKKT::Mat EqualityKKT::scaled_transpose_times(const Mat& Y) const {
 
 template <class T>
 void EqualityKKT::solve_normal(Mat& X_out) const {
+  // One right side (the SQP step, the multipliers, each refinement step) as a vector: Eigen then takes
+  // its vector kernels for the triangular solves and products, without the matrix kernels' blocking
+  // and packing, which cost more than the arithmetic on blocks of 35 rows.
+  if (X_out.cols() == 1) {
+    Eigen::Matrix<T, Eigen::Dynamic, 1> x = X_out.col(0).template cast<T>();
+    sweep<T>(x);
+    X_out.col(0) = x.template cast<double>();
+  } else {
+    typename BlockFactor<T>::M x = X_out.template cast<T>();
+    sweep<T>(x);
+    X_out = x.template cast<double>();
+  }
+}
+
+template <class T, class X>
+void EqualityKKT::sweep(X& x) const {
   const auto& F = factors<T>();
-  typename BlockFactor<T>::M X = X_out.template cast<T>();
   const Index n_groups = static_cast<Index>(groups_.size()), mid = n_groups / 2;
-  auto rows = [&](Index j) { return X.middleRows(groups_[j].row0, groups_[j].rows); };
+  auto rows = [&](Index j) { return x.middleRows(groups_[j].row0, groups_[j].rows); };
   auto L = [&](Index j) { return F[j].A.template triangularView<Eigen::Lower>(); };
   // L y = x: the two chains towards mid, then mid.
 #if defined(UMDMS_HAVE_OPENMP)
@@ -393,7 +408,6 @@ void EqualityKKT::solve_normal(Mat& X_out) const {
       L(j).adjoint().solveInPlace(rows(j));
     }
   }
-  X_out = X.template cast<double>();
 }
 
 void EqualityKKT::solve_normal(Mat& X) const {

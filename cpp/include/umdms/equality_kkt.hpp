@@ -141,6 +141,8 @@ class EqualityKKT {
   bool factor(double min_allowed);      // S's blocks and their Cholesky in T; false below min_allowed
   template <class T>
   void solve_normal(Mat& X) const;      // S⁻¹ X in place with the factor in T
+  template <class T, class X>
+  void sweep(X& x) const;               // S⁻¹ x in place, x in T (a vector or a matrix)
 
   Index m_, n_, nnz_;
   int threads_;
