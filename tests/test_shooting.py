@@ -284,31 +284,50 @@ def test_bad_arguments_raise_before_any_work(kwargs, error, match):
         umdms.solve_dms(PROBLEM, progress=False, **kwargs)
 
 
-@pytest.mark.parametrize("version", ["v2", "v1"])
-def test_the_memory_check_sees_a_cgroup_limit(tmp_path, monkeypatch, version):
+@pytest.mark.parametrize("layout", ["v2", "v2 hybrid", "v1", "v1 co-mounted", "v1 without mountinfo"])
+def test_the_memory_check_sees_a_cgroup_limit(tmp_path, monkeypatch, layout):
     """In a container or CI job the cgroup's limit, not the host's memory, is what a solve may use:
     past it the process is killed. A fake cgroup tree of 1 GB (its parent unlimited) must refuse a
-    solve that needs 1.5 GB, and an unlimited one must not count."""
+    solve that needs 1.5 GB, and an unlimited one must not count. The hierarchy is found where
+    /proc/self/mountinfo says it is mounted (v2 under unified/ on hybrid systems, a v1 memory
+    controller sharing its mount with cpu), and at the usual places where there is no mountinfo."""
     from umdms import _checks
     from umdms.shooting import shooting_memory
-    if version == "v2":
-        (tmp_path / "ci" / "job").mkdir(parents=True)
-        (tmp_path / "ci" / "job" / "memory.max").write_text("1000000000\n")
-        (tmp_path / "ci" / "memory.max").write_text("max\n")
+    mount = {"v2": "", "v2 hybrid": "unified", "v1": "memory", "v1 co-mounted": "cpu,memory",
+             "v1 without mountinfo": "memory"}[layout]
+    base = tmp_path / mount if mount else tmp_path
+    if layout.startswith("v2"):
+        (base / "ci" / "job").mkdir(parents=True)
+        (base / "ci" / "job" / "memory.max").write_text("1000000000\n")
+        (base / "ci" / "memory.max").write_text("max\n")
         (tmp_path / "self").write_text("0::/ci/job\n")
+        line = f"42 32 0:39 / {base} rw,relatime - cgroup2 cgroup2 rw\n"
     else:
-        (tmp_path / "memory" / "docker" / "abc").mkdir(parents=True)
-        (tmp_path / "memory" / "docker" / "abc" / "memory.limit_in_bytes").write_text("1000000000\n")
-        (tmp_path / "memory" / "memory.limit_in_bytes").write_text("9223372036854771712\n")  # unlimited
-        (tmp_path / "self").write_text("5:cpu,cpuacct:/docker/abc\n4:memory:/docker/abc\n")
+        (base / "docker" / "abc").mkdir(parents=True)
+        (base / "docker" / "abc" / "memory.limit_in_bytes").write_text("1000000000\n")
+        (base / "memory.limit_in_bytes").write_text("9223372036854771712\n")  # unlimited
+        (tmp_path / "self").write_text(f"5:cpuacct:/docker/abc\n4:{mount}:/docker/abc\n")
+        line = f"36 32 0:33 / {base} rw,relatime - cgroup cgroup rw,{mount}\n"
+    if layout != "v1 without mountinfo":
+        (tmp_path / "mountinfo").write_text("32 23 0:29 / /somewhere rw - tmpfs tmpfs rw\n"
+                                            "35 32 0:32 / /elsewhere rw - cgroup cgroup rw,cpuset\n" + line)
     monkeypatch.setattr(_checks, "CGROUP_ROOT", str(tmp_path))
     monkeypatch.setattr(_checks, "SELF_CGROUP", str(tmp_path / "self"))
+    monkeypatch.setattr(_checks, "MOUNTINFO", str(tmp_path / "mountinfo"))
     assert _checks.memory_limit() == min(10**9, _checks.physical_memory())
     assert 10**9 < shooting_memory(PROBLEM.model, 5000, 5) < _checks.physical_memory()
     with pytest.raises(ValueError, match=r"needs about 1\.\d+ GB of memory, more than this machine's 1 GB"):
         umdms.solve_dms(PROBLEM, N=5000, M=5, progress=False)
     (tmp_path / "self").write_text("0::/\n")  # no limit: the physical memory again
     assert _checks.memory_limit() == _checks.physical_memory()
+
+
+def test_a_mount_point_with_a_space_is_decoded(tmp_path, monkeypatch):
+    """mountinfo writes a space in a path as \\040."""
+    from umdms import _checks
+    (tmp_path / "mountinfo").write_text("42 32 0:39 / /my\\040cgroups rw - cgroup2 cgroup2 rw\n")
+    monkeypatch.setattr(_checks, "MOUNTINFO", str(tmp_path / "mountinfo"))
+    assert _checks._cgroup_mounts()[0] == "/my cgroups"
 
 
 def test_bad_problems_raise():

@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 import numbers
 import os
+import re
 from typing import Any
 
 import numpy as np
@@ -68,26 +69,51 @@ def physical_memory() -> int:
         return 0
 
 
-CGROUP_ROOT, SELF_CGROUP = "/sys/fs/cgroup", "/proc/self/cgroup"  # module attributes: tests move them
+# Module attributes, so that tests can point them at a fake tree.
+CGROUP_ROOT, SELF_CGROUP, MOUNTINFO = "/sys/fs/cgroup", "/proc/self/cgroup", "/proc/self/mountinfo"
+
+
+def _cgroup_mounts() -> tuple[str, str]:
+    """Where the cgroup v2 hierarchy and v1's memory controller are mounted, from /proc/self/mountinfo
+    (a v1 memory controller can share its mount with others, e.g. /sys/fs/cgroup/cpu,memory; hybrid
+    systems put v2 at /sys/fs/cgroup/unified); the usual places where mountinfo does not say."""
+    v2 = v1 = ""
+    try:
+        with open(MOUNTINFO, encoding="utf-8", errors="replace") as fh:
+            lines = fh.read().splitlines()
+    except OSError:
+        lines = []
+    for line in lines:
+        # "id parent major:minor root mount-point options [optional fields] - fstype source super-options"
+        fields, _, rest = line.partition(" - ")
+        mount, fs = fields.split(), rest.split()
+        if len(mount) < 5 or len(fs) < 3:
+            continue
+        point = re.sub(r"\\([0-7]{3})", lambda m: chr(int(m.group(1), 8)), mount[4])  # \040 is a space
+        if fs[0] == "cgroup2" and not v2:
+            v2 = point
+        elif fs[0] == "cgroup" and "memory" in fs[2].split(",") and not v1:
+            v1 = point
+    return v2 or CGROUP_ROOT, v1 or os.path.join(CGROUP_ROOT, "memory")
 
 
 def _cgroup_limits() -> list[int]:
     """The memory limits (bytes) of this process's cgroup and its parents, v2 (memory.max) and v1
-    (memory/memory.limit_in_bytes); "max" and v1's near-2⁶³ "unlimited" are no limit."""
-    root = CGROUP_ROOT
+    (memory.limit_in_bytes); "max" and v1's near-2⁶³ "unlimited" are no limit."""
     try:
         with open(SELF_CGROUP, encoding="ascii", errors="replace") as fh:
             lines = fh.read().splitlines()
     except OSError:
         return []
+    v2_root, v1_root = _cgroup_mounts()
     candidates = []
     for line in lines:
         hier, _, path = line.partition(":")[2].partition(":")
         path = path.strip("/")
         if hier == "":  # v2: 0::/path
-            base, name = root, "memory.max"
+            base, name = v2_root, "memory.max"
         elif "memory" in hier.split(","):
-            base, name = os.path.join(root, "memory"), "memory.limit_in_bytes"
+            base, name = v1_root, "memory.limit_in_bytes"
         else:
             continue
         parts = path.split("/") if path else []
