@@ -60,8 +60,7 @@ def _solve(args: argparse.Namespace) -> int:
                     max_iter=args.max_iter, progress=not args.quiet, line_search=args.line_search,
                     nlp_solver=args.nlp_solver)
     sol.save(out / "solution.npz")
-    summary = sol.summary()
-    _write_json(out / "summary.json", summary)
+    _write_json(out / "summary.json", sol.summary())
     pngs = save_plots(sol, out)
     t = sol.timings
     err = sol.output_error()
@@ -70,7 +69,7 @@ def _solve(args: argparse.Namespace) -> int:
     print(f"iterations: {sol.iterations}, objective J = {sol.objective:.6e}")
     print(f"time: total {t['total']:.3f} s = evaluation {t['evaluation']:.3f} s + solver {t['solver']:.3f} s "
           f"+ initial guess {t['initial_guess']:.3f} s + dense replay {t['dense']:.3f} s")
-    print(f"max |beta| = {summary['max_abs_internal']:.6f} rad; beta(t0) = {sol.internal[0]:+.2e}, "
+    print(f"max |beta| = {np.max(np.abs(sol.internal)):.6f} rad; beta(t0) = {sol.internal[0]:+.2e}, "
           f"beta(tf) = {sol.internal[-1]:+.2e}")
     print(f"output error: nodes {err['nodes_max']:.2e} m, dense {err['dense_max']:.2e} m")
     print(f"wrote {out / 'solution.npz'}, {out / 'summary.json'}, " + ", ".join(str(p) for p in pngs))
@@ -85,7 +84,7 @@ def _flag_names(message: str) -> str:
 
 
 def _write_json(path: Path, data: dict) -> None:
-    atomic_write(path, lambda fh: fh.write(json.dumps(data, indent=2, default=float).encode()))
+    atomic_write(path, lambda fh: fh.write(json.dumps(data, indent=2, default=float, allow_nan=False).encode()))
 
 
 def _clean(x: np.ndarray) -> np.ndarray:

@@ -2,7 +2,9 @@
 from __future__ import annotations
 
 import json
+import math
 import os
+import stat
 import zipfile
 from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
@@ -115,14 +117,15 @@ class Solution:
 
     def summary(self) -> dict[str, Any]:
         """The scalars of the solve (status, iterations, objective, max |internal|, output errors,
-        timings, settings) as a JSON-ready dict: what the CLI writes to summary.json."""
+        timings, settings) as a JSON-ready dict (NaN and inf as None: a failed solve's objective): what
+        the CLI writes to summary.json."""
         err = self.output_error()
-        return {"method": self.method, "success": self.success, "status": self.status, "message": self.message,
-                "iterations": self.iterations, "objective": self.objective,
-                "max_abs_internal": float(np.max(np.abs(self.internal))),
-                "internal_name": self.internal_name,
-                "output_error_nodes_max": err["nodes_max"], "output_error_dense_max": err["dense_max"],
-                "timings": self.timings, "settings": self.settings}
+        return _json_ready({"method": self.method, "success": self.success, "status": self.status,
+                            "message": self.message, "iterations": self.iterations, "objective": self.objective,
+                            "max_abs_internal": float(np.max(np.abs(self.internal))),
+                            "internal_name": self.internal_name,
+                            "output_error_nodes_max": err["nodes_max"], "output_error_dense_max": err["dense_max"],
+                            "timings": self.timings, "settings": self.settings})
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | os.PathLike) -> Path:
@@ -139,17 +142,89 @@ class Solution:
 
 
 def _same(a: Any, b: Any) -> bool:
-    """Equality of metadata values, with NaN equal to NaN (a failed solve's objective)."""
-    if isinstance(a, float) and isinstance(b, float) and np.isnan(a) and np.isnan(b):
+    """Equality of metadata values, with NaN equal to NaN (a failed solve's objective, a history
+    entry's dual infeasibility), also inside lists and dicts."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
         return True
     return bool(a == b)
 
 
+def _json_ready(value: Any) -> Any:
+    """value with NaN and ±inf as None (JSON has no such numbers), inside lists and dicts too."""
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _array_header(z: Any, name: str) -> tuple[tuple[int, ...], np.dtype]:
+    """Shape and dtype of the archive's array ``name`` from its header, before its data are read:
+    a small file must not make load allocate more than the file holds, so the array must be stored
+    uncompressed, as save writes it."""
+    info = z.zip.getinfo(f"{name}.npy")
+    if info.compress_type != zipfile.ZIP_STORED:
+        raise ValueError(f"{name} is compressed (save stores arrays uncompressed)")
+    with z.zip.open(info) as fh:
+        version = np.lib.format.read_magic(fh)
+        read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+        shape, _, dtype = read(fh)
+    return shape, dtype
+
+
+def _check_contents(meta: dict[str, Any], headers: dict[str, tuple[tuple[int, ...], np.dtype]], model: Model) -> None:
+    """ValueError unless the metadata have their types and the arrays the shapes of one solution of
+    ``model``: N + 1 nodes and N M + 1 dense rows (M from the settings)."""
+    for key, kind in (("method", str), ("internal_name", str), ("message", str), ("success", bool),
+                      ("history", list), ("timings", dict), ("settings", dict)):
+        if key in meta and not isinstance(meta[key], kind):
+            raise ValueError(f"{key} is not a {kind.__name__}")
+    for key in ("status", "iterations"):
+        if not isinstance(meta[key], int) or isinstance(meta[key], bool):
+            raise ValueError(f"{key} is not an integer")
+    if meta["iterations"] < 0:
+        raise ValueError("iterations is negative")
+    if not isinstance(meta["objective"], (int, float)) or isinstance(meta["objective"], bool):
+        raise ValueError("objective is not a number")
+    if not all(isinstance(h, dict) for h in meta.get("history", [])):
+        raise ValueError("history is not a list of dicts")
+    M = meta.get("settings", {}).get("M", 1)
+    if not isinstance(M, int) or isinstance(M, bool) or M < 1:
+        raise ValueError("settings['M'] is not a positive integer")
+    for name, (shape, dtype) in headers.items():
+        if dtype.kind != "f":
+            raise ValueError(f"{name} holds {dtype}, not floating-point numbers")
+    nodes = headers["t_nodes"][0]
+    if len(nodes) != 1 or nodes[0] < 2:
+        raise ValueError(f"t_nodes has shape {nodes}, not (N + 1,) with N >= 1")
+    n, r, s = nodes[0], model.nq, model.n_inputs
+    k, m, ny = (n - 1) * M + 1, model.n_constraints, model.n_outputs
+    expected = {"t_nodes": (n,), "q_nodes": (n, r), "v_nodes": (n, r), "u_nodes": (n, s), "y_desired_nodes": (n, ny),
+                "t": (k,), "q": (k, r), "v": (k, r), "u": (k, s), "lam": (k, m), "y": (k, ny), "y_desired": (k, ny),
+                "internal_coefficients": (r,)}
+    for name, shape in expected.items():
+        if headers[name][0] != shape:
+            raise ValueError(f"{name} has shape {headers[name][0]}, expected {shape} (N = {n - 1}, M = {M}, "
+                             f"and the model's sizes)")
+    iterates = headers["internal_iterates"][0]
+    if len(iterates) != 2 or (iterates[0] > 0 and iterates[1] != n):
+        raise ValueError(f"internal_iterates has shape {iterates}, expected (iterates, {n})")
+
+
 def load(path: str | os.PathLike) -> Solution:
     """Read a solution written by :meth:`Solution.save`. Raises FileNotFoundError for a missing file
-    and ValueError, naming the file, for one that is not a complete umdms solution."""
+    and ValueError, naming the file, for one that is not a regular file or not a complete umdms
+    solution (wrong types, shapes that do not fit together or the model, compressed arrays)."""
     if not isinstance(path, (str, os.PathLike)):
         raise TypeError(f"path must be a str or os.PathLike, got {type(path).__name__}")
+    if not stat.S_ISREG(os.stat(path).st_mode):  # a FIFO would block open(), a folder fail in it
+        raise ValueError(f"{path}: not a regular file")
     try:
         with open(path, "rb") as fh:  # our handle, closed on any error (np.load's own leaks on a bad zip)
             z = np.load(fh, allow_pickle=False)
@@ -157,6 +232,7 @@ def load(path: str | os.PathLike) -> Solution:
                 raise ValueError("a single array, not an .npz archive")
             if "metadata" not in z.files:
                 raise ValueError("no metadata")
+            _array_header(z, "metadata")
             meta = json.loads(str(z["metadata"]))
             if not isinstance(meta, dict) or meta.get("format") != _FORMAT:
                 raise ValueError(f"unknown format {meta.get('format') if isinstance(meta, dict) else None!r}")
@@ -165,8 +241,10 @@ def load(path: str | os.PathLike) -> Solution:
                         and f.default is MISSING and f.default_factory is MISSING]
             if missing:
                 raise ValueError(f"missing {', '.join(missing)}")
+            model = Model.from_spec(meta["model"])
+            _check_contents(meta, {name: _array_header(z, name) for name in _ARRAYS}, model)
             arrays = {name: z[name] for name in _ARRAYS}
         kw = {f.name: meta[f.name] for f in fields(Solution) if f.name in meta and f.name != "model"}
-        return Solution(model=Model.from_spec(meta["model"]), **kw, **arrays)
-    except (ValueError, TypeError, KeyError, zipfile.BadZipFile, EOFError) as exc:  # not I/O errors
+        return Solution(model=model, **kw, **arrays)
+    except (ValueError, TypeError, KeyError, zipfile.BadZipFile, EOFError, RecursionError) as exc:  # not I/O errors
         raise ValueError(f"{path}: not a umdms solution file, or a damaged one ({exc})") from exc
