@@ -59,6 +59,34 @@ def test_sampled_spline_interpolates_is_c2_and_rests_at_the_ends():
     assert np.max(np.abs(traj(mid)[:, 0] - np.sin(2 * mid))) < 1e-3
 
 
+def test_sampled_spline_equals_the_dense_solve_of_its_equations():
+    """The O(K) elimination against the K × K system it replaces, written out densely here: the
+    interpolation conditions, C² at the knots and zero slope at both ends."""
+    rng = np.random.default_rng(3)
+    for K in (2, 3, 40):
+        t = np.cumsum(rng.uniform(0.05, 1.0, K))
+        y = rng.standard_normal((K, 3))
+        h = np.diff(t)
+        A, rhs = np.zeros((K, K)), np.zeros_like(y)
+        A[0, :2], rhs[0] = (h[0] / 3, h[0] / 6), (y[1] - y[0]) / h[0]
+        A[-1, -2:], rhs[-1] = (h[-1] / 6, h[-1] / 3), -(y[-1] - y[-2]) / h[-1]
+        for i in range(1, K - 1):
+            A[i, i - 1:i + 2] = h[i - 1] / 6, (h[i - 1] + h[i]) / 3, h[i] / 6
+            rhs[i] = (y[i + 1] - y[i]) / h[i] - (y[i] - y[i - 1]) / h[i - 1]
+        dense = np.linalg.solve(A, rhs)
+        assert np.max(np.abs(tr.Sampled(t, y)._second - dense)) <= 1e-13 * np.max(np.abs(dense))
+    many = tr.Sampled(np.linspace(0.0, 10.0, 100_000), np.sin(np.linspace(0.0, 10.0, 100_000)))  # 80 GB densely
+    mid = np.linspace(0.5, 9.5, 37)
+    assert np.max(np.abs(many(mid)[:, 0] - np.sin(mid))) < 1e-12
+
+
+def test_times_must_be_real_numbers():
+    traj = tr.Constant([1.0])
+    for bad in ("0.5", True, [0.1, "a"]):
+        with pytest.raises(TypeError, match="t must be an array of real numbers"):
+            traj.evaluate(bad)
+
+
 def test_constant_and_stack():
     traj = tr.Stack(tr.Constant([1.0, 2.0]), tr.Constant(3.0))
     y, yd, ydd = traj.evaluate(np.array([0.0, 1.0]))
@@ -72,6 +100,12 @@ def test_constant_and_stack():
     (lambda: tr.Sampled([0.0, 0.0, 1.0], [1, 2, 3]), "strictly increasing"),
     (lambda: tr.Sampled([0.0, 1.0], [1, 2, 3]), "y must have shape"),
     (lambda: tr.Constant([np.nan]), "NaN"),
+    (lambda: tr.Constant([]), "at least one output"),
+    (lambda: tr.Line([], []), "at least one output"),
+    (lambda: tr.Sampled([0.0, 1.0, 2.0], np.zeros((3, 0))), "n_outputs >= 1"),
+    (lambda: tr.Sampled([0.0, 1e-310, 1.0], [0.0, 1.0, 2.0]), "samples too close together"),
+    (lambda: tr.RestToRest(0.0, 1e-320), "too short for finite rates"),
+    (lambda: tr.CircularArc((0, 0), 1.0, 0.0, 1e308), "too large for finite derivatives"),
 ])
 def test_bad_trajectories(make, match):
     with pytest.raises(ValueError, match=match):

@@ -25,7 +25,7 @@ class Trajectory:
 
     def evaluate(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         scalar = np.ndim(t) == 0
-        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        tt = np.atleast_1d(real_array(t, "t"))
         if tt.ndim != 1 or not np.all(np.isfinite(tt)):
             raise ValueError("t must be a finite scalar or 1-D array")
         y, yd, ydd = self._evaluate(tt)
@@ -43,6 +43,8 @@ class Constant(Trajectory):
 
     def __init__(self, value: Sequence[float]) -> None:
         v = np.atleast_1d(real_array(value, "value"))
+        if v.size == 0:
+            raise ValueError("value must hold at least one output")
         self.value = as_array(v, (v.size,), "value")
         self.n_outputs = self.value.size
 
@@ -59,6 +61,10 @@ class RestToRest:
         self.t1, self.t2 = finite_number(t1, "t1"), finite_number(t2, "t2")
         if not self.t2 > self.t1:
             raise ValueError(f"t1 < t2 required, got t1 = {self.t1}, t2 = {self.t2}")
+        with np.errstate(all="ignore"):
+            rate_scale = np.divide(1.0, np.float64(self.t2 - self.t1) ** 2)  # σ'' scales with it
+        if not np.isfinite(rate_scale):
+            raise ValueError(f"t2 - t1 = {self.t2 - self.t1:g} is too short for finite rates")
 
     def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         T = self.t2 - self.t1
@@ -81,6 +87,10 @@ class CircularArc:
         if self.radius <= 0:
             raise ValueError(f"radius must be > 0, got {self.radius}")
         self.phi0, self.phi1 = finite_number(phi0, "phi0"), finite_number(phi1, "phi1")
+        with np.errstate(all="ignore"):
+            curvature = self.radius * np.float64(self.phi1 - self.phi0) ** 2  # the size of p''
+        if not np.isfinite(curvature):
+            raise ValueError(f"phi1 - phi0 = {self.phi1 - self.phi0:g} rad is too large for finite derivatives")
 
     def __call__(self, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         dphi = self.phi1 - self.phi0
@@ -96,6 +106,8 @@ class Line:
 
     def __init__(self, start: Sequence[float], end: Sequence[float]) -> None:
         a = np.atleast_1d(real_array(start, "start"))
+        if a.size == 0:
+            raise ValueError("start must hold at least one output")
         self.start = as_array(a, (a.size,), "start")
         self.end = as_array(np.atleast_1d(real_array(end, "end")), (a.size,), "end")
         self.n_outputs = a.size
@@ -136,26 +148,46 @@ class Sampled(Trajectory):
             raise ValueError("t must be a strictly increasing finite 1-D array of at least 2 times")
         yy = real_array(y, "y")
         yy = yy[:, None] if yy.ndim == 1 else yy
-        if yy.ndim != 2 or yy.shape[0] != tt.size:
-            raise ValueError(f"y must have shape ({tt.size},) or ({tt.size}, n_outputs), got {np.shape(y)}")
+        if yy.ndim != 2 or yy.shape[0] != tt.size or yy.shape[1] == 0:
+            raise ValueError(f"y must have shape ({tt.size},) or ({tt.size}, n_outputs) with n_outputs >= 1, "
+                             f"got {np.shape(y)}")
         yy = as_array(yy, yy.shape, "y")
         self.t, self.y, self.n_outputs = tt, yy, yy.shape[1]
         self._second = self._clamped_second_derivatives(tt, yy)
 
     @staticmethod
     def _clamped_second_derivatives(t: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Second derivatives at the knots of the spline with y'(t_0) = y'(t_K) = 0."""
+        """Second derivatives at the knots of the spline with y'(t_0) = y'(t_K) = 0: a tridiagonal,
+        strictly diagonally dominant system, eliminated without pivoting in O(K) (a dense solve took
+        5 s and 0.6 GB at K = 6000), on Python floats (numpy's per-call cost on rows of a few outputs
+        would be most of it). ValueError where samples too close together leave no finite spline."""
         K, h = t.size, np.diff(t)
-        A = np.zeros((K, K))
-        rhs = np.zeros_like(y)
-        A[0, 0], A[0, 1] = h[0] / 3, h[0] / 6
-        rhs[0] = (y[1] - y[0]) / h[0]
-        A[-1, -1], A[-1, -2] = h[-1] / 3, h[-1] / 6
-        rhs[-1] = -(y[-1] - y[-2]) / h[-1]
-        for i in range(1, K - 1):
-            A[i, i - 1], A[i, i], A[i, i + 1] = h[i - 1] / 6, (h[i - 1] + h[i]) / 3, h[i] / 6
-            rhs[i] = (y[i + 1] - y[i]) / h[i] - (y[i] - y[i - 1]) / h[i - 1]
-        return np.linalg.solve(A, rhs)
+        with np.errstate(all="ignore"):  # non-finite values are caught below
+            slope = np.diff(y, axis=0) / h[:, None]
+        rhs = np.concatenate([slope[:1], slope[1:] - slope[:-1], -slope[-1:]])
+        off = (h / 6).tolist()                          # A[i, i + 1] = A[i + 1, i] = h_i / 6
+        diag = np.concatenate([[h[0] / 3], (h[:-1] + h[1:]) / 3, [h[-1] / 3]]).tolist()
+        if not np.all(np.isfinite(rhs)):
+            raise ValueError("t: the spline through these samples is not finite (samples too close together)")
+        try:
+            pivot, ratio = [diag[0]], [off[0] / diag[0]]  # the elimination's pivots and A[i, i+1] / pivot
+            for i in range(1, K):
+                pivot.append(diag[i] - off[i - 1] * ratio[i - 1])
+                ratio.append(off[i] / pivot[i] if i < K - 1 else 0.0)
+            out = np.empty_like(rhs)
+            for j in range(rhs.shape[1]):
+                d = rhs[:, j].tolist()
+                d[0] /= pivot[0]
+                for i in range(1, K):
+                    d[i] = (d[i] - off[i - 1] * d[i - 1]) / pivot[i]
+                for i in range(K - 2, -1, -1):
+                    d[i] -= ratio[i] * d[i + 1]
+                out[:, j] = d
+        except (ZeroDivisionError, OverflowError):
+            out = np.full_like(rhs, np.nan)
+        if not np.all(np.isfinite(out)):
+            raise ValueError("t: the spline through these samples is not finite (samples too close together)")
+        return out
 
     def _evaluate(self, t):
         tc = np.clip(t, self.t[0], self.t[-1])
