@@ -255,6 +255,11 @@ def test_bad_shapes_and_nan_in_simulate_and_interval_map():
         umdms.simulate(model, q0, np.zeros(16), 0.0, 0.1, 0.01, ([0.0, 0.05], np.zeros((2, 3))))
     with pytest.raises(ValueError, match="the model has 3 inputs"):
         umdms.simulate(model, q0, np.zeros(16), 0.0, 0.1, 0.01)
+    # A Newton bound past 1000 only delays a failure, inside C++ where Ctrl-C waits for it.
+    with pytest.raises(ValueError, match=r"max_iter must be <= 1000 \(Newton converges"):
+        umdms.simulate(model, q0, np.zeros(16), 0.0, 0.1, 0.01, np.zeros((11, 3)), max_iter=10**6)
+    with pytest.raises(ValueError, match=r"max_iter must be <= 1000"):
+        umdms.interval_map(model, q0, np.zeros(16), np.zeros(3), np.zeros(3), 0.0, 0.01, 3, max_iter=2**31 - 1)
 
 
 def test_small_steps_stay_second_order_whatever_the_newton_tolerance():

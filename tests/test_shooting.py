@@ -1,6 +1,8 @@
 """Direct multiple shooting on the benchmark: solution quality, exact NLP derivatives, parallel = serial."""
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -215,6 +217,69 @@ def test_damaged_files_and_unwritable_paths_are_named(solution, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cut.npz", "good.npz", "no_q.npz"]
 
 
+def test_a_history_with_nan_loads_back_equal(solution, tmp_path):
+    """A failed iterate's dual infeasibility is NaN; NaN equals NaN in == (also inside the history)."""
+    sol = _with(solution, history=[{**h} for h in solution.history])
+    sol.history[0]["inf_du"] = float("nan")
+    assert umdms.load(sol.save(tmp_path / "nan.npz")) == sol
+
+
+def _rewrite(path, out, **replace):
+    """A copy of the saved solution at ``path`` with some archive members replaced."""
+    with np.load(path) as z:
+        members = {k: z[k] for k in z.files}
+    meta = json.loads(str(members["metadata"]))
+    meta.update(replace.pop("meta", {}))
+    members.update(metadata=np.array(json.dumps(meta)), **replace)
+    np.savez(out, **members)
+    return out
+
+
+@pytest.mark.parametrize("replace, match", [
+    ({"q_nodes": np.zeros(3)}, r"q_nodes has shape \(3,\), expected \(81, 16\)"),
+    ({"y": np.zeros((7, 3))}, r"y has shape \(7, 3\), expected \(401, 3\)"),
+    ({"t": np.array(["a"] * 401)}, "t holds <U1, not floating-point numbers"),
+    ({"internal_iterates": np.zeros((2, 5))}, r"internal_iterates has shape \(2, 5\), expected \(iterates, 81\)"),
+    ({"meta": {"success": "yes"}}, "success is not a bool"),
+    ({"meta": {"status": "x"}}, "status is not an integer"),
+    ({"meta": {"iterations": -5}}, "iterations is negative"),
+    ({"meta": {"settings": [1]}}, "settings is not a dict"),
+    ({"meta": {"history": [1, 2]}}, "history is not a list of dicts"),
+])
+def test_load_refuses_contents_that_do_not_fit_together(solution, tmp_path, replace, match):
+    good = solution.save(tmp_path / "good.npz")
+    bad = _rewrite(good, tmp_path / "bad.npz", **replace)
+    with pytest.raises(ValueError, match=r"bad\.npz: not a umdms solution file.*" + match):
+        umdms.load(bad)
+
+
+def test_load_allocates_no_more_than_the_file_holds(solution, tmp_path):
+    """A compressed member could expand a small file into gigabytes: save stores arrays uncompressed,
+    and load refuses compressed ones before reading them; deep JSON nesting is a ValueError too."""
+    good = solution.save(tmp_path / "good.npz")
+    with np.load(good) as z:
+        members = {k: z[k] for k in z.files}
+    np.savez_compressed(tmp_path / "bomb.npz", **{**members, "internal_iterates": np.zeros((5000, 5000))})
+    assert (tmp_path / "bomb.npz").stat().st_size < 10**6
+    with pytest.raises(ValueError, match="is compressed"):
+        umdms.load(tmp_path / "bomb.npz")
+    np.savez(tmp_path / "deep.npz", **{**members, "metadata": np.array("[" * 100000 + "]" * 100000)})
+    with pytest.raises(ValueError, match=r"deep\.npz: not a umdms solution file"):
+        umdms.load(tmp_path / "deep.npz")
+
+
+def test_load_refuses_what_is_not_a_regular_file(tmp_path):
+    """A FIFO would block open() forever; a folder is named as such."""
+    import os
+    os.mkfifo(tmp_path / "fifo")
+    with pytest.raises(ValueError, match="fifo: not a regular file"):
+        umdms.load(tmp_path / "fifo")
+    with pytest.raises(ValueError, match="not a regular file"):
+        umdms.load(tmp_path)
+    with pytest.raises(FileNotFoundError):
+        umdms.load(tmp_path / "missing.npz")
+
+
 def test_progress_prints_one_line_per_iteration(capsys):
     sol = umdms.solve_dms(PROBLEM, N=20, M=5, threads=1, progress=True)
     out = capsys.readouterr().out
@@ -278,6 +343,9 @@ def test_full_steps_and_the_filter_line_search_reach_the_same_solution(N):
     ({"ipopt_options": {"print_frequency_iter": 0}}, ValueError, "Ipopt rejects print_frequency_iter=0"),
     ({"N": 1000, "M": 2**22}, ValueError, r"\d+ steps must stay below 2\^31"),
     ({"N": 10**6}, ValueError, r"up to \d+ Jacobian entries .* must stay below 2\^31"),
+    ({"line_search": []}, ValueError, "line_search must be one of"),
+    ({"nlp_solver": ["sqp"]}, ValueError, "nlp_solver must be one of"),
+    ({"newton_max_iter": 10**5}, ValueError, r"newton_max_iter must be <= 1000 \(Newton converges"),
 ])
 def test_bad_arguments_raise_before_any_work(kwargs, error, match):
     with pytest.raises(error, match=match):
@@ -328,6 +396,65 @@ def test_a_mount_point_with_a_space_is_decoded(tmp_path, monkeypatch):
     (tmp_path / "mountinfo").write_text("42 32 0:39 / /my\\040cgroups rw - cgroup2 cgroup2 rw\n")
     monkeypatch.setattr(_checks, "MOUNTINFO", str(tmp_path / "mountinfo"))
     assert _checks._cgroup_mounts()[0] == "/my cgroups"
+
+
+def _with(solution, **changes):
+    """A copy of the solution with some fields replaced."""
+    import dataclasses
+    return dataclasses.replace(solution, **changes)
+
+
+@pytest.mark.parametrize("change, match", [
+    (lambda s: {"t_nodes": s.t_nodes[::-1].copy()}, "warm_start: its node times do not increase"),
+    (lambda s: {"q_nodes": np.full_like(s.q_nodes, np.nan)}, "warm_start: its node times or values contain NaN"),
+    (lambda s: {"t_nodes": 10 * s.t_nodes}, r"warm_start: its nodes cover \[0, 20\], the problem \[0, 2\]"),
+    (lambda s: {"u_nodes": s.u_nodes[:-1]}, "warm_start: its nodes do not fit a model with r = 16"),
+    (lambda s: {"v_nodes": s.v_nodes[:, :3]}, "warm_start: its nodes do not fit"),
+])
+def test_a_warm_start_that_does_not_fit_the_problem_is_refused(solution, change, match):
+    with pytest.raises(ValueError, match=match):
+        umdms.solve_dms(PROBLEM, N=20, progress=False, warm_start=_with(solution, **change(solution)))
+
+
+def test_progress_must_be_a_bool():
+    with pytest.raises(TypeError, match="progress must be True or False, got str"):  # "no" would read as true
+        umdms.solve_dms(PROBLEM, N=10, progress="no")
+
+
+def test_warm_start_is_checked_before_the_initial_guess():
+    """Before any work: the wrong type is named even where the rigid-motion guess would fail."""
+    with pytest.raises(TypeError, match="warm_start must be a umdms Solution, got int"):
+        umdms.solve_dms(unreachable_task(PROBLEM), N=10, progress=False, warm_start=3)
+
+
+def test_an_unevaluable_initial_point_ends_the_solve_without_a_retry():
+    """Newton cannot reach 1e-300 (it stalls at ~1e-16): x0 itself cannot be evaluated, which every
+    attempt would retrace, so no second attempt is made and the message says why."""
+    sol = umdms.solve_dms(PROBLEM, N=10, M=2, threads=1, newton_tol=1e-300, progress=False)
+    assert not sol.success and sol.iterations == 0
+    assert "failed at the initial point" in sol.message and "Newton did not converge" in sol.message
+    assert "solved again" not in sol.message
+    assert sol.summary()["objective"] is None  # JSON has no NaN
+    json.dumps(sol.summary(), allow_nan=False)
+
+
+def test_an_option_ipopt_refuses_at_its_start_raises(tmp_path):
+    with pytest.raises(ValueError, match=r"ipopt_options: Ipopt refused them when it started"):
+        umdms.solve_dms(PROBLEM, N=10, progress=False, nlp_solver="ipopt",
+                        ipopt_options={"output_file": str(tmp_path / "missing" / "ipopt.txt")})
+
+
+def test_a_trajectory_with_nan_is_named_with_its_time():
+    class Broken(umdms.trajectory.Trajectory):
+        n_outputs = PROBLEM.trajectory.n_outputs
+
+        def _evaluate(self, t):
+            y, yd, ydd = PROBLEM.trajectory._evaluate(t)
+            return np.where((t > 1.0)[:, None], np.nan, y), yd, ydd
+
+    broken = umdms.InverseDynamicsProblem(PROBLEM.model, Broken(), PROBLEM.t0, PROBLEM.tf, PROBLEM.terms)
+    with pytest.raises(ValueError, match=r"trajectory: y_d or its rate is NaN or inf at t = 1\.1"):
+        umdms.solve_dms(broken, N=20, progress=False)
 
 
 def test_bad_problems_raise():

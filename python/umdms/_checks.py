@@ -40,6 +40,24 @@ def positive_int(x: Any, name: str, minimum: int = 1, maximum: int = INT32_MAX, 
     return int(x)
 
 
+# Newton on one step converges in a few iterations or not at all; a larger bound only delays the
+# failure, inside C++ where Ctrl-C waits for it (10⁵ iterations a step: 35 s an evaluation).
+NEWTON_MAX_ITER = 1000
+
+
+def newton_iterations(x: Any, name: str) -> int:
+    """An integrator's Newton iteration bound, checked: 1 … NEWTON_MAX_ITER."""
+    return positive_int(x, name, maximum=NEWTON_MAX_ITER,
+                        why="Newton converges in a few iterations or not at all; more only delays the failure")
+
+
+def flag(x: Any, name: str) -> bool:
+    """x as a bool; TypeError for anything else (a string such as "no" would read as true)."""
+    if not isinstance(x, (bool, np.bool_)):
+        raise TypeError(f"{name} must be True or False, got {type(x).__name__}")
+    return bool(x)
+
+
 def available_cores() -> int:
     """The cores this process may run on."""
     try:

@@ -12,7 +12,7 @@ from typing import Any, Callable, Optional, Union
 import numpy as np
 
 from . import _core
-from ._checks import as_array, as_vector, check_model, finite_number, positive_int
+from ._checks import as_array, as_vector, check_model, finite_number, newton_iterations, positive_int
 from .model import Model
 
 __all__ = ["IntegrationError", "SimulationResult", "IntervalMap", "simulate", "interval_map", "project_state",
@@ -121,7 +121,7 @@ def project_state(model: Model, q: Any, v: Any, *, tol: float = 1e-12, max_iter:
     """Mass-orthogonal projection of (q, v) onto Φ(q) = 0 and B(q) v = 0 (paper section 4)."""
     check_model(model)
     qq, vv, ok, msg = _core.project_state(model.core, as_vector(q, model.nq, "q"), as_vector(v, model.nq, "v"),
-                                          _positive(tol, "tol"), positive_int(max_iter, "max_iter"))
+                                          _positive(tol, "tol"), newton_iterations(max_iter, "max_iter"))
     if not ok:
         raise ValueError(f"q: {msg}")
     return qq, vv
@@ -141,7 +141,7 @@ def simulate(model: Model, q0: Any, v0: Any, t0: float, tf: float, h: float, inp
     t0, tf, h = finite_number(t0, "t0"), finite_number(tf, "tf"), _positive(h, "h")
     check_model(model)
     q0, v0 = as_vector(q0, model.nq, "q0"), as_vector(v0, model.nq, "v0")
-    rho, tol, max_iter = _rho(rho_inf), _positive(tol, "tol"), positive_int(max_iter, "max_iter")
+    rho, tol, max_iter = _rho(rho_inf), _positive(tol, "tol"), newton_iterations(max_iter, "max_iter")
     n = _steps(t0, tf, h)
     if project:
         q0, v0 = project_state(model, q0, v0)
@@ -186,7 +186,7 @@ def interval_map(model: Model, q0: Any, v0: Any, u0: Any, u1: Any, t0: float, h:
     out = _core.shooting_interval(model.core, as_vector(q0, r, "q0"), as_vector(v0, r, "v0"),
                                   as_vector(u0, s, "u0"), as_vector(u1, s, "u1"), finite_number(t0, "t0"),
                                   _positive(h, "h"), positive_int(M, "M"), _rho(rho_inf), _positive(tol, "tol"),
-                                  positive_int(max_iter, "max_iter"), bool(sensitivities), bool(store_steps))
+                                  newton_iterations(max_iter, "max_iter"), bool(sensitivities), bool(store_steps))
     rep = out["report"]
     if not rep["ok"]:
         k = rep["failed_step"]

@@ -10,7 +10,8 @@ from typing import Any, Mapping, Optional
 import numpy as np
 
 from . import _core, _ipopt, _sqp
-from ._checks import INT32_MAX, available_cores, finite_number, memory_limit, positive_int, thread_count
+from ._checks import (INT32_MAX, available_cores, finite_number, flag, memory_limit, newton_iterations,
+                      positive_int, thread_count)
 from .integrator import check_constraint_rank
 from .problem import InverseDynamicsProblem
 from .solution import Solution
@@ -56,6 +57,9 @@ def rigid_motion(problem: InverseDynamicsProblem, t: np.ndarray) -> RigidMotion:
     """Paper section 5: equilibrium (26) and its rate (30–32) at the times t. Raises ValueError when
     the trajectory leaves the workspace."""
     Y, Yd, _ = problem.trajectory.evaluate(t)
+    bad = ~(np.all(np.isfinite(Y), axis=1) & np.all(np.isfinite(Yd), axis=1))
+    if np.any(bad):
+        raise ValueError(f"trajectory: y_d or its rate is NaN or inf at t = {t[np.argmax(bad)]:g}")
     res = _core.rigid_motion(problem.model.core, t, Y, Yd, problem.model.q_ref, 1e-12, 100)
     if not res.ok:
         raise ValueError(f"trajectory: no equilibrium configuration {res.message}")
@@ -85,9 +89,9 @@ def check_solver_args(rho_inf: Any, tol: Any, max_iter: Any, initial_guess: Any,
                       ipopt_options: Optional[Mapping[str, Any]], line_search: Any = "auto",
                       nlp_solver: Any = "ipopt") -> tuple[float, float, int, dict[str, Any]]:
     """The arguments solve_dms and solve_dt share, checked: (rho_inf, tol, max_iter, ipopt options)."""
-    if line_search not in LINE_SEARCH:
+    if not isinstance(line_search, str) or line_search not in LINE_SEARCH:
         raise ValueError(f"line_search must be one of {sorted(LINE_SEARCH)}, got {line_search!r}")
-    if nlp_solver not in NLP_SOLVERS:
+    if not isinstance(nlp_solver, str) or nlp_solver not in NLP_SOLVERS:
         raise ValueError(f"nlp_solver must be one of {list(NLP_SOLVERS)}, got {nlp_solver!r}")
     if nlp_solver == "sqp" and line_search == "filter":
         raise ValueError("line_search='filter' is Ipopt's line search: it needs nlp_solver='ipopt'")
@@ -98,7 +102,7 @@ def check_solver_args(rho_inf: Any, tol: Any, max_iter: Any, initial_guess: Any,
     if tol <= 0:
         raise ValueError(f"tol must be > 0, got {tol}")
     max_iter = positive_int(max_iter, "max_iter", minimum=0)
-    if initial_guess not in ("rigid", "rigid-zero-velocity"):
+    if not isinstance(initial_guess, str) or initial_guess not in ("rigid", "rigid-zero-velocity"):
         raise ValueError(f"initial_guess must be 'rigid' or 'rigid-zero-velocity', got {initial_guess!r}")
     options = _check_options(ipopt_options)
     max_iter = options.pop("max_iter", max_iter)  # as before: an ipopt_options entry wins
@@ -146,11 +150,29 @@ def check_size(model: Any, N: Any, M: Any, method: str = "DMS", width: Optional[
     return N, M
 
 
-def _warm_start_x(sol: Solution, t_nodes: np.ndarray, r: int, s: int) -> np.ndarray:
+def check_warm_start(sol: Any, problem: InverseDynamicsProblem) -> None:
+    """TypeError or ValueError, naming warm_start, unless ``sol`` is a Solution with finite nodes of a
+    model of the problem's sizes, at increasing times over the problem's [t0, tf]."""
     if not isinstance(sol, Solution):
-        raise TypeError("warm_start must be a umdms Solution")
-    if sol.q_nodes.shape[1] != r or sol.u_nodes.shape[1] != s:
-        raise ValueError("warm_start: the solution belongs to a model of another size")
+        raise TypeError(f"warm_start must be a umdms Solution, got {type(sol).__name__}")
+    r, s = problem.model.nq, problem.model.n_inputs
+    t = np.asarray(sol.t_nodes)
+    shapes = [np.shape(a) for a in (sol.q_nodes, sol.v_nodes, sol.u_nodes)]
+    if t.ndim != 1 or len(t) < 2 or shapes != [(len(t), r), (len(t), r), (len(t), s)]:
+        raise ValueError(f"warm_start: its nodes do not fit a model with r = {r} coordinates and s = {s} inputs "
+                         f"(t_nodes {t.shape}, q_nodes, v_nodes, u_nodes {shapes})")
+    if not all(np.all(np.isfinite(a)) for a in (t, sol.q_nodes, sol.v_nodes, sol.u_nodes)):
+        raise ValueError("warm_start: its node times or values contain NaN or inf")
+    if not np.all(np.diff(t) > 0):
+        raise ValueError("warm_start: its node times do not increase")
+    span = problem.tf - problem.t0
+    if abs(t[0] - problem.t0) > 1e-9 * span or abs(t[-1] - problem.tf) > 1e-9 * span:
+        raise ValueError(f"warm_start: its nodes cover [{t[0]:g}, {t[-1]:g}], the problem "
+                         f"[{problem.t0:g}, {problem.tf:g}]")
+
+
+def _warm_start_x(sol: Solution, t_nodes: np.ndarray) -> np.ndarray:
+    """The node values of a checked warm start (check_warm_start), interpolated to t_nodes."""
     cols = [np.column_stack([np.interp(t_nodes, sol.t_nodes, a[:, j]) for j in range(a.shape[1])])
             for a in (sol.q_nodes, sol.v_nodes, sol.u_nodes)]
     return np.hstack(cols).ravel()
@@ -267,8 +289,13 @@ def run_nlp(nlp: Any, x0: np.ndarray, n_blocks: int, block: int, internal: np.nd
         history += [{**h, "attempt": attempt, "solver": solver} for h in driver.history]
         used += int(driver.history[-1]["iteration"]) if driver.history else 0
         ran = solver
+        if status == -12:  # Ipopt took the options one by one (check_options) but refused them at its start
+            raise ValueError(f"ipopt_options: Ipopt refused them when it started ({message.strip()}), "
+                             "e.g. an output_file it cannot open")
         if driver.evaluations == driver.failures:
             f_opt = math.nan  # no successful evaluation: no objective value to report
+            if driver.evaluations > 0:
+                break  # x0 itself cannot be evaluated (each attempt starts there): no attempt can do better
         if status in (0, 1):
             break
     return NLPRun(status, x, f_opt, "; ".join([*notes, message]), driver, ran, settings, eval_time, evaluations,
@@ -320,7 +347,10 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     newton_tol = finite_number(newton_tol, "newton_tol")
     if newton_tol <= 0:
         raise ValueError("newton_tol must be > 0")
-    newton_max_iter = positive_int(newton_max_iter, "newton_max_iter")
+    newton_max_iter = newton_iterations(newton_max_iter, "newton_max_iter")
+    progress = flag(progress, "progress")
+    if warm_start is not None:
+        check_warm_start(warm_start, problem)
 
     t_total = time.perf_counter()
     model = problem.model
@@ -330,7 +360,7 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     t_guess = time.perf_counter()
     rigid = rigid_motion(problem, t_nodes)
     if warm_start is not None:
-        x0 = _warm_start_x(warm_start, t_nodes, r, s)
+        x0 = _warm_start_x(warm_start, t_nodes)
     else:
         v0 = rigid.v if initial_guess == "rigid" else np.zeros_like(rigid.v)
         x0 = np.hstack([rigid.q, v0, rigid.u]).ravel()

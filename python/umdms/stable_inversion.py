@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from ._checks import positive_int
+from ._checks import flag, positive_int
 from .integrator import check_constraint_rank
 from .problem import InverseDynamicsProblem
 from .shooting import check_solver_args, rigid_motion
@@ -80,6 +80,7 @@ def solve_stable_inversion(problem: InverseDynamicsProblem, N: int = 240, rho_in
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")
     N = positive_int(N, "N")
     rho, tol, max_iter, _ = check_solver_args(rho_inf, tol, max_iter, "rigid", None)
+    progress = flag(progress, "progress")
     t_total = time.perf_counter()
     model = problem.model
     r, m, s = model.nq, model.n_constraints, model.n_inputs

@@ -13,7 +13,7 @@ from typing import Any, Mapping, Optional
 import numpy as np
 
 from . import _core
-from ._checks import thread_count
+from ._checks import flag, thread_count
 from .integrator import check_constraint_rank
 from .problem import InverseDynamicsProblem
 from .shooting import check_size, check_solver_args, resolve_nlp_solver, rigid_motion, run_nlp
@@ -68,6 +68,7 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
                                                     line_search, nlp_solver)
     nlp_solver = resolve_nlp_solver(nlp_solver, line_search, options)  # DT's own Ipopt options do not count
     threads = thread_count(threads)
+    progress = flag(progress, "progress")
 
     t_total = time.perf_counter()
     model = problem.model
