@@ -217,6 +217,15 @@ def test_damaged_files_and_unwritable_paths_are_named(solution, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cut.npz", "good.npz", "no_q.npz"]
 
 
+def test_a_solution_can_be_copied_and_pickled(solution):
+    import copy
+    import pickle
+    deep = copy.deepcopy(solution)
+    assert deep == solution and deep.q is not solution.q
+    back = pickle.loads(pickle.dumps(solution))
+    assert back == solution and back.model.spec() == solution.model.spec()
+
+
 def test_a_history_with_nan_loads_back_equal(solution, tmp_path):
     """A failed iterate's dual infeasibility is NaN; NaN equals NaN in == (also inside the history)."""
     sol = _with(solution, history=[{**h} for h in solution.history])

@@ -488,6 +488,14 @@ class Model:
                 raise ValueError(f"spec: call {kind!r} with {kw!r}: {exc}") from None
         return b.build()
 
+    # The C++ model cannot be pickled: pickle (and copy) go through the spec; the model is immutable,
+    # so a deep copy (of a Solution, say) may share it.
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return Model.from_spec, (self._spec,)
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> "Model":
+        return self
+
     def __repr__(self) -> str:
         return (f"<umdms.Model {self.name!r}: r={self.nq}, m={self.n_constraints}, s={self.n_inputs}, "
                 f"outputs={self.n_outputs}>")
