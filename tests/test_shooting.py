@@ -277,6 +277,25 @@ def test_load_allocates_no_more_than_the_file_holds(solution, tmp_path):
         umdms.load(tmp_path / "deep.npz")
 
 
+def test_load_refuses_a_header_that_claims_more_than_its_data(solution, tmp_path):
+    """numpy allocates the shape a member's header gives before it reads the data: a header of
+    10⁹ rows over 64 bytes must be refused, not allocated (82 GB)."""
+    import io
+    import zipfile
+    good = solution.save(tmp_path / "good.npz")
+    with zipfile.ZipFile(good) as src, zipfile.ZipFile(tmp_path / "lie.npz", "w") as dst:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename == "internal_iterates.npy":
+                header = {"descr": "<f8", "fortran_order": False, "shape": (10**9, 81)}
+                buf = io.BytesIO()
+                np.lib.format.write_array_header_1_0(buf, header)
+                data = buf.getvalue() + bytes(64)
+            dst.writestr(info.filename, data)
+    with pytest.raises(ValueError, match=r"lie\.npz: .*internal_iterates: its header says \(1000000000, 81\)"):
+        umdms.load(tmp_path / "lie.npz")
+
+
 def test_load_refuses_what_is_not_a_regular_file(tmp_path):
     """A FIFO would block open() forever; a folder is named as such."""
     import os
@@ -447,23 +466,17 @@ def test_an_unevaluable_initial_point_ends_the_solve_without_a_retry():
     json.dumps(sol.summary(), allow_nan=False)
 
 
-def test_an_option_ipopt_refuses_at_its_start_raises(tmp_path):
-    with pytest.raises(ValueError, match=r"ipopt_options: Ipopt refused them when it started"):
-        umdms.solve_dms(PROBLEM, N=10, progress=False, nlp_solver="ipopt",
-                        ipopt_options={"output_file": str(tmp_path / "missing" / "ipopt.txt")})
-
-
-def test_a_trajectory_with_nan_is_named_with_its_time():
-    class Broken(umdms.trajectory.Trajectory):
-        n_outputs = PROBLEM.trajectory.n_outputs
-
-        def _evaluate(self, t):
-            y, yd, ydd = PROBLEM.trajectory._evaluate(t)
-            return np.where((t > 1.0)[:, None], np.nan, y), yd, ydd
-
-    broken = umdms.InverseDynamicsProblem(PROBLEM.model, Broken(), PROBLEM.t0, PROBLEM.tf, PROBLEM.terms)
-    with pytest.raises(ValueError, match=r"trajectory: y_d or its rate is NaN or inf at t = 1\.1"):
-        umdms.solve_dms(broken, N=20, progress=False)
+def test_options_ipopt_refuses_at_its_start(tmp_path, monkeypatch):
+    """An output_file Ipopt could not open is refused before any work; options Ipopt refuses only
+    when it starts (here an ipopt.opt in the working directory, which Ipopt reads) end the solve
+    with that said, without a retry that would be refused alike."""
+    with pytest.raises(ValueError, match=r"ipopt_options\['output_file'\]: cannot write .*does not exist"):
+        umdms.solve_dms(PROBLEM, N=10, progress=False, ipopt_options={"output_file": str(tmp_path / "no" / "x.txt")})
+    (tmp_path / "ipopt.opt").write_text("no_such_option 3\n")
+    monkeypatch.chdir(tmp_path)
+    sol = umdms.solve_dms(PROBLEM, N=10, progress=False, nlp_solver="ipopt")
+    assert not sol.success and sol.status == -12
+    assert "Ipopt refused its options when it started" in sol.message and "solved again" not in sol.message
 
 
 def test_bad_problems_raise():

@@ -46,7 +46,8 @@ NEWTON_MAX_ITER = 1000
 
 
 def newton_iterations(x: Any, name: str) -> int:
-    """An integrator's Newton iteration bound, checked: 1 … NEWTON_MAX_ITER."""
+    """A Newton iteration bound (a step of the integrator, the projection onto the constraints),
+    checked: 1 … NEWTON_MAX_ITER."""
     return positive_int(x, name, maximum=NEWTON_MAX_ITER,
                         why="Newton converges in a few iterations or not at all; more only delays the failure")
 

@@ -12,6 +12,7 @@ import numpy as np
 from . import _core, _ipopt, _sqp
 from ._checks import (INT32_MAX, available_cores, finite_number, flag, memory_limit, newton_iterations,
                       positive_int, thread_count)
+from ._io import check_writable
 from .integrator import check_constraint_rank
 from .problem import InverseDynamicsProblem
 from .solution import Solution
@@ -81,6 +82,11 @@ def _check_options(ipopt_options: Optional[Mapping[str, Any]]) -> dict[str, Any]
             raise TypeError(f"ipopt_options[{key!r}] must be a str, int or float")
         if isinstance(value, (float, np.floating)) and np.isnan(value):
             raise ValueError(f"ipopt_options[{key!r}] must be a number, got nan")
+    if "output_file" in opts and isinstance(opts["output_file"], str):  # Ipopt would only fail at its start
+        try:
+            check_writable(opts["output_file"])
+        except ValueError as exc:
+            raise ValueError(f"ipopt_options['output_file']: {exc}") from None
     opts = _sqp.check_options(opts)  # the options the SQP shares, as Ipopt would check them
     return _ipopt.check_options(opts)  # all of them, before any work: the SQP's fallback is Ipopt
 
@@ -290,8 +296,9 @@ def run_nlp(nlp: Any, x0: np.ndarray, n_blocks: int, block: int, internal: np.nd
         used += int(driver.history[-1]["iteration"]) if driver.history else 0
         ran = solver
         if status == -12:  # Ipopt took the options one by one (check_options) but refused them at its start
-            raise ValueError(f"ipopt_options: Ipopt refused them when it started ({message.strip()}), "
-                             "e.g. an output_file it cannot open")
+            message += (" Ipopt refused its options when it started: an ipopt_options entry it cannot use, "
+                        "or an ipopt.opt file in the working directory")
+            break  # every later attempt would be refused alike
         if driver.evaluations == driver.failures:
             f_opt = math.nan  # no successful evaluation: no objective value to report
             if driver.evaluations > 0:
@@ -318,8 +325,9 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     the iterations of all attempts together (a fallback gets what is left).
 
     ``initial_guess``: "rigid" (the equilibrium motion, paper section 5) or "rigid-zero-velocity";
-    ``warm_start``: a Solution whose nodes start the solve (interpolated if its N differs).
-    ``newton_tol``: the integrator's Newton tolerance; the constraint values must be smooth well below
+    ``warm_start``: a Solution over the same [t0, tf] whose nodes start the solve (interpolated if its N
+    differs; checked before any work).
+    ``newton_tol``, ``newton_max_iter`` (at most 1000): the integrator's Newton tolerance and iterations; the constraint values must be smooth well below
     ``tol`` for the steps to converge (1e-10 made N = 320 need 25 iterations instead of 7).
     ``line_search``: "auto" (full steps, and Ipopt's filter line search from the same guess if they
     fail), "filter" (Ipopt's default globalization only) or "none" (full steps only).

@@ -159,15 +159,15 @@ def _json_ready(value: Any) -> Any:
         return {k: _json_ready(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [_json_ready(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
     return value
 
 
 def _array_header(z: Any, name: str) -> tuple[tuple[int, ...], np.dtype]:
     """Shape and dtype of the archive's array ``name`` from its header, before its data are read:
     a small file must not make load allocate more than the file holds, so the array must be stored
-    uncompressed, as save writes it."""
+    uncompressed, as save writes it, and its header must describe the bytes that follow it."""
     info = z.zip.getinfo(f"{name}.npy")
     if info.compress_type != zipfile.ZIP_STORED:
         raise ValueError(f"{name} is compressed (save stores arrays uncompressed)")
@@ -175,6 +175,9 @@ def _array_header(z: Any, name: str) -> tuple[tuple[int, ...], np.dtype]:
         version = np.lib.format.read_magic(fh)
         read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
         shape, _, dtype = read(fh)
+        data = info.file_size - fh.tell()
+    if math.prod(shape) * dtype.itemsize != data:  # numpy allocates the header's shape before it reads
+        raise ValueError(f"{name}: its header says {shape} of {dtype}, its data hold {data} bytes")
     return shape, dtype
 
 
