@@ -94,3 +94,35 @@ def test_the_benchmark_case_file_holds_the_model_and_the_nodes():
     assert samples.shape == (41, 1 + 2 * model.n_outputs)
     np.testing.assert_allclose(samples[:, 0], np.linspace(0.0, 2.0, 41), atol=1e-15)
     assert rest[6 + 41].split() == ["terms", "1"]
+
+
+def test_a_subnormal_fixed_value_round_trips():
+    """The writer's 17 digits of 1e-310 are a subnormal, which std::stod refused as out of range."""
+    b = umdms.ModelBuilder("tiny")
+    b.add_node("A", x=0.0, y=umdms.fixed(1e-310), theta=umdms.fixed(0.0))
+    b.add_point_mass("A", mass=1.0)
+    text = b.build().core.to_text()
+    assert _core.model_from_text(text).to_text() == text
+
+
+@pytest.mark.parametrize("text, match", [
+    ("umdms-model 12345\nnq 1\nend\n", "expected the header 'umdms-model 1'"),
+    ("umdms-model 1\nend\n", "no 'nq' line"),
+    ("umdms-model 1\nnq 0\nend\n", "nq must come once, before everything else, and be ≥ 1"),
+    ("umdms-model 1\nnq 2\npoint_mass q-1 q1 1.0\nend\n", "'q-1' is not a coordinate"),
+    ("umdms-model 1\nnq 2\npoint_mass q0 q1 1e999\nend\n", "'1e999' is not a number"),
+])
+def test_malformed_text_is_refused(text, match):
+    with pytest.raises(ValueError, match=match):
+        _core.model_from_text(text)
+
+
+def test_a_model_without_free_coordinates_is_refused():
+    """Every computation on such a model indexed empty matrices (segfaults); now it is refused."""
+    with pytest.raises(ValueError, match="at least one free coordinate"):
+        _core.Model(_core.ModelDescription(0))
+    b = umdms.ModelBuilder("grounded")
+    b.add_node("A", x=umdms.fixed(0.0), y=umdms.fixed(0.0))
+    b.add_point_mass("A", mass=1.0)
+    with pytest.raises(ValueError, match="the model has no free coordinate"):  # the builder says so first
+        b.build()

@@ -121,6 +121,7 @@ void bind_statics(py::module_& m) {
       [](const Model& mo, const Eigen::Ref<const Vec>& q, double t, double rest_tol) {
         bind::check_vector(q, mo.nq(), "q");
         bind::check_finite(t, "t");
+        if (!(rest_tol >= 0.0) || !std::isfinite(rest_tol)) throw std::invalid_argument("rest_tol must be finite and >= 0");
         py::gil_scoped_release release;
         ModelData d(mo);
         return zero_dynamics(mo, d, q, t, rest_tol);

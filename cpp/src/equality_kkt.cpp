@@ -499,6 +499,13 @@ double EqualityKKT::backward_error(const Mat& R1, const Mat& R2, const Mat& A, c
 
 double EqualityKKT::solve(const Mat& R1, const Mat& R2, Mat& A, Mat& Bm, int refine) {
   if (!factored_) throw std::logic_error("EqualityKKT::solve before a successful factorize");
+  if (R1.rows() != n_ || R2.rows() != m_ || R1.cols() != R2.cols())
+    throw std::invalid_argument("EqualityKKT::solve: R1 must be n x p and R2 m x p");
+  if (R1.cols() == 0) {  // nothing to solve (the backward error's norms need entries)
+    A.resize(n_, 0);
+    Bm.resize(m_, 0);
+    return 0.0;
+  }
   solve_low_rank(R1, R2, A, Bm);
   double error = refine_solution(R1, R2, A, Bm, refine);
   // Refinement stalled above what the SQP accepts: the double factor has too few digits for this J.

@@ -94,7 +94,8 @@ void check_index(int i, int nq, const std::string& what, std::size_t k) {
 
 Model::Model(ModelDescription d) : d_(std::move(d)) {
   const int nq = d_.nq;
-  if (nq < 0) throw std::invalid_argument("nq must be >= 0");
+  if (nq < 1) throw std::invalid_argument("a model needs at least one free coordinate (nq >= 1), got nq = " +
+                                          std::to_string(nq));
   if (!d_.gravity.allFinite()) throw std::invalid_argument("gravity must be finite");
 
   for (std::size_t k = 0; k < d_.rigid_bodies.size(); ++k) {

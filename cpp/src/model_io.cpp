@@ -1,6 +1,10 @@
 #include "umdms/model_io.hpp"
 
 #include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
 #include <functional>
 #include <istream>
 #include <limits>
@@ -100,6 +104,17 @@ std::string model_to_text(const ModelDescription& description) {
 
 namespace {
 
+// The whole of s as a double. Unlike std::stod, a subnormal (which the writer's 17 digits can produce)
+// is read, not refused as out of range; a finite text beyond the double range is refused.
+bool parse_double(const std::string& s, double& v) {
+  if (s.empty() || std::isspace(static_cast<unsigned char>(s[0]))) return false;
+  errno = 0;
+  char* end = nullptr;
+  v = std::strtod(s.c_str(), &end);
+  if (end != s.c_str() + s.size()) return false;
+  return !(errno == ERANGE && std::isinf(v));
+}
+
 class Reader {
  public:
   Reader(std::istringstream& in, int line) : in_(in), line_(line) {}
@@ -113,13 +128,9 @@ class Reader {
   }
   double number() {
     const std::string s = word();
-    try {
-      std::size_t used = 0;
-      const double v = std::stod(s, &used);
-      if (used == s.size()) return v;
-    } catch (const std::exception&) {
-    }
-    fail("'" + s + "' is not a number");
+    double v = 0.0;
+    if (!parse_double(s, v)) fail("'" + s + "' is not a number");
+    return v;
   }
   int integer() {
     const double v = number();
@@ -130,12 +141,13 @@ class Reader {
     const std::string s = word();
     try {
       std::size_t used = 0;
-      if (s.size() > 1 && s[0] == 'q') {
+      // q<index> with digits only: "q-1" would be Coord::free(-1), which reads as a fixed coordinate.
+      if (s.size() > 1 && s[0] == 'q' && s.find_first_not_of("0123456789", 1) == std::string::npos) {
         const int i = std::stoi(s.substr(1), &used);
         if (used + 1 == s.size()) return Coord::free(i);
       } else if (s.size() > 1 && s[0] == '=') {
-        const double v = std::stod(s.substr(1), &used);
-        if (used + 1 == s.size()) return Coord::fixed(v);
+        double v = 0.0;
+        if (parse_double(s.substr(1), v)) return Coord::fixed(v);
       }
     } catch (const std::exception&) {
     }
@@ -175,7 +187,13 @@ ModelDescription read_model(std::istream& in) {
     }
     return false;
   };
-  if (!next(text) || text.rfind("umdms-model 1", 0) != 0)
+  std::string header, version, extra;
+  if (next(text)) {
+    std::istringstream h(text);
+    h >> header >> version;
+    h >> extra;
+  }
+  if (header != "umdms-model" || version != "1" || !extra.empty())
     throw std::invalid_argument("model text, line 1: expected the header 'umdms-model 1'");
   ModelDescription d;
   bool have_nq = false, ended = false;
@@ -187,7 +205,7 @@ ModelDescription read_model(std::istream& in) {
       ended = true;
     } else if (kind == "nq") {
       const int nq = r.integer();
-      if (have_nq || nq < 0) r.fail("nq must come once, before everything else, and be ≥ 0");
+      if (have_nq || nq < 1) r.fail("nq must come once, before everything else, and be ≥ 1");
       d = ModelDescription(nq);
       have_nq = true;
     } else if (!have_nq) {
@@ -260,6 +278,7 @@ ModelDescription read_model(std::istream& in) {
     r.done();
   }
   if (!ended) throw std::invalid_argument("model text: missing 'end' (truncated?)");
+  if (!have_nq) throw std::invalid_argument("model text: no 'nq' line (the number of free coordinates)");
   return d;
 }
 

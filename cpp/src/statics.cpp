@@ -22,6 +22,10 @@ double inf_norm(const Vec& x) { return x.size() ? x.lpNorm<Eigen::Infinity>() : 
 
 // Orthonormal basis of ker(J), J with full column count r.
 Mat null_space(const Mat& J, Index* rank_out) {
+  if (J.rows() == 0 || J.cols() == 0) {  // Eigen's SVD aborts on an empty matrix
+    if (rank_out) *rank_out = 0;
+    return Mat::Identity(J.cols(), J.cols());
+  }
   Eigen::JacobiSVD<Mat> svd(J, Eigen::ComputeFullV);
   const auto& sv = svd.singularValues();
   const double tol = std::max(J.rows(), J.cols()) * 1e-12 * (sv.size() ? sv[0] : 0.0);
@@ -29,6 +33,13 @@ Mat null_space(const Mat& J, Index* rank_out) {
   for (Index i = 0; i < sv.size(); ++i) rank += sv[i] > tol;
   if (rank_out) *rank_out = rank;
   return svd.matrixV().rightCols(J.cols() - rank);
+}
+
+// x minimizing ‖A x − b‖ (the least-norm one); empty where A has no columns (no multipliers and no
+// inputs: Eigen's decomposition aborts on an empty matrix).
+Vec least_squares(const Mat& A, const Vec& b) {
+  if (A.cols() == 0 || A.rows() == 0) return Vec::Zero(A.cols());
+  return A.completeOrthogonalDecomposition().solve(b);
 }
 
 // Residual of (Φ, y − y_d) at q; leaves B and D in data.
@@ -194,7 +205,7 @@ EquilibriumResult solve_static_equilibrium(const Model& model, ModelData& d, con
   evaluate(model, d, out.q, zr, zr, Vec::Zero(model.n_constraints()), t, kForces | kConstraints);
   Mat BA(model.nq(), model.n_constraints() + model.n_inputs());
   BA << d.B.transpose(), -model.input_matrix();
-  const Vec lu = BA.completeOrthogonalDecomposition().solve(-d.g);
+  const Vec lu = least_squares(BA, -d.g);
   newton_equilibrium(model, d, y_d, t, lu.head(model.n_constraints()), lu.tail(model.n_inputs()), s, out);
   return out;
 }
@@ -312,7 +323,7 @@ ZeroDynamics zero_dynamics(const Model& model, ModelData& d, const Eigen::Ref<co
   }
   Mat BA(r, m + nu);
   BA << d.B.transpose(), -A;
-  const Vec lu = BA.completeOrthogonalDecomposition().solve(-d.g);
+  const Vec lu = least_squares(BA, -d.g);
   const double rest_res = inf_norm(BA * lu + d.g);
   if (rest_res > rest_tol * (1.0 + inf_norm(d.g))) {
     z.message = "q is not a rest configuration: no (lambda, u) balances g (residual " + sci(rest_res) + ")";
