@@ -207,3 +207,98 @@ def test_plots_stay_in_their_folder(tmp_path):
     with pytest.raises(ValueError, match="prefix must be a plain file-name part"):
         save_plots(sol, tmp_path / "plots", prefix="../escape")
     assert not list(tmp_path.glob("*.png"))
+
+
+def _run(code: str) -> "subprocess.CompletedProcess[str]":
+    """code in a fresh interpreter: a crash there fails the test instead of ending the test run."""
+    import subprocess
+    import sys
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize("call", ["umdms.zero_dynamics(m, [0.0, 0.0])", "umdms.static_equilibrium(m, [])"])
+def test_statics_of_a_model_without_constraints_inputs_or_outputs_do_not_crash(call):
+    """Eigen's SVD and complete orthogonal decomposition abort on empty matrices (rc 139 before)."""
+    done = _run(f"""
+import umdms
+b = umdms.ModelBuilder("point"); b.add_node("P", x=0.0, y=0.0); b.add_point_mass("P", mass=1.0)
+m = b.build()
+try:
+    {call}
+    print("result")
+except ValueError as exc:
+    print("ValueError", exc)
+""")
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines()[-1].startswith(("result", "ValueError"))
+
+
+def test_a_kkt_solve_of_no_right_sides_returns_empty_arrays():
+    k = _core.EqualityKKT(1, 2, np.array([0, 0], dtype=np.int32), np.array([0, 1], dtype=np.int32), 1)
+    assert k.factorize(np.array([1.0, 2.0]))
+    k.set_hessian(1.0, np.zeros((2, 0)), np.zeros((0, 0)))
+    a, b, error = k.solve(np.zeros((2, 0)), np.zeros((1, 0)), 3)
+    assert a.shape == (2, 0) and b.shape == (1, 0) and error == 0.0
+
+
+def test_step_counts_and_trajectories_beyond_the_core_are_refused():
+    model = cart_three_arms()
+    q0 = model.q_ref
+    v0 = np.zeros(model.nq)
+    u = np.zeros(model.n_inputs)
+    with pytest.raises(ValueError, match=r"h = 4.94066e-324: \(tf - t0\)/h = inf steps"):
+        umdms.simulate(model, q0, v0, 0.0, 1.0, 5e-324, lambda t: u)
+    with pytest.raises(ValueError, match="more than the 2\\^31 - 1 the core counts"):
+        umdms.simulate(model, q0, v0, -1e308, 1e308, 1.0, lambda t: u)
+    with pytest.raises(ValueError, match=r"h: storing 2000000000 steps needs about [\d.e+]+ GB"):
+        umdms.simulate(model, q0, v0, 0.0, 2.0, 1e-9, lambda t: u)
+    with pytest.raises(ValueError, match=r"M: storing \d+ steps needs about"):
+        umdms.interval_map(model, q0, v0, u, u, 0.0, 0.01, 2**30, sensitivities=False, store_steps=True)
+    with pytest.raises(TypeError, match="sensitivities must be True or False"):
+        umdms.interval_map(model, q0, v0, u, u, 0.0, 0.01, 3, sensitivities="no")
+    # A model without inputs takes (n + 1, 0) inputs, which need no memory however many rows they have.
+    b = umdms.ModelBuilder("point")
+    b.add_node("P", x=0.0, y=0.0)
+    b.add_point_mass("P", mass=1.0)
+    point = b.build()
+    with pytest.raises(ValueError, match="inputs: more than 2\\^31 - 1 steps"):
+        _core.simulate(point.core, np.zeros(2), np.zeros(2), 0.0, 0.01, np.zeros((2**32 + 2, 0)), 0.8, 1e-10, 25)
+
+
+def test_stable_inversion_checks_its_size():
+    from umdms.examples import cart_three_arms_problem
+    with pytest.raises(ValueError, match=r"the stable inversion NLP needs about .* GB|must stay below 2\^31"):
+        umdms.solve_stable_inversion(cart_three_arms_problem(), N=2**31 - 2, progress=False)
+
+
+def test_extreme_slider_directions_keep_a_unit_normal():
+    for direction in ((1e200, 1e200), (1e-200, 1e-200)):
+        b = umdms.ModelBuilder("slider")
+        b.add_node("P", x=0.0, y=0.0)
+        b.add_point_mass("P", mass=1.0)
+        b.add_slider("P", direction=direction)
+        B = b.build().evaluate([0.0, 0.0], what=("B",)).B
+        assert np.allclose(np.abs(B), [[2**-0.5, 2**-0.5]], rtol=1e-15)
+
+
+def test_a_spec_is_json_with_numpy_numbers(tmp_path):
+    import json
+    b = umdms.ModelBuilder("np")
+    b.add_node("P", x=np.float32(0.5), y=np.int64(0))
+    b.add_point_mass("P", mass=np.float64(1.0))
+    model = b.build()
+    assert json.loads(json.dumps(model.spec())) == model.spec()
+    assert umdms.Model.from_spec(model.spec()).core.to_text() == model.core.to_text()
+    bad = {"calls": [["add_node", {"name": "P", "x": 0.0}], ["add_linear_output", {"terms": [[1, "x", 1.0]], "name": "o"}]]}
+    with pytest.raises(ValueError, match="spec: call 'add_linear_output'"):
+        umdms.Model.from_spec(bad)
+
+
+def test_plots_name_a_folder_they_cannot_create(tmp_path):
+    from umdms.examples import cart_three_arms_problem
+    sol = umdms.solve_dms(cart_three_arms_problem(), N=10, M=2, max_iter=1, progress=False)
+    (tmp_path / "file").write_text("")
+    with pytest.raises(ValueError, match="directory .*file.*: cannot create the folder"):
+        save_plots(sol, tmp_path / "file" / "plots")
+    with pytest.raises(ValueError, match="dpi must be <= 2400"):
+        save_plots(sol, tmp_path, dpi=20000)

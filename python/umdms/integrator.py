@@ -12,7 +12,8 @@ from typing import Any, Callable, Optional, Union
 import numpy as np
 
 from . import _core
-from ._checks import as_array, as_vector, check_model, finite_number, newton_iterations, positive_int
+from ._checks import (INT32_MAX, as_array, as_vector, check_model, finite_number, flag, memory_limit,
+                      newton_iterations, positive_int)
 from .model import Model
 
 __all__ = ["IntegrationError", "SimulationResult", "IntervalMap", "simulate", "interval_map", "project_state",
@@ -86,10 +87,23 @@ def _sample_inputs(model: Model, inputs: Inputs, t: np.ndarray) -> np.ndarray:
 
 
 def _steps(t0: float, tf: float, h: float) -> int:
-    n = int(round((tf - t0) / h))
+    with np.errstate(all="ignore"):
+        ratio = np.float64(tf - t0) / np.float64(h)  # inf for h = 5e-324, or t0, tf near ±1e308
+    if not np.isfinite(ratio) or ratio > INT32_MAX - 1:
+        raise ValueError(f"h = {h:g}: (tf - t0)/h = {ratio:.3g} steps, more than the 2^31 - 1 the core counts")
+    n = int(round(float(ratio)))
     if n < 1 or abs(n * h - (tf - t0)) > 1e-9 * max(1.0, abs(tf - t0)):
         raise ValueError(f"tf - t0 = {tf - t0} must be a positive integer multiple of h = {h}")
     return n
+
+
+def _check_trajectory_memory(model: Model, steps: int, name: str) -> None:
+    """ValueError naming ``name`` where storing every step (t, q, v, v̇, λ, u) would not fit in memory."""
+    need = 8 * (steps + 1) * (1 + 3 * model.nq + model.n_constraints + model.n_inputs)
+    limit = memory_limit()
+    if limit and need > limit // 2:
+        raise ValueError(f"{name}: storing {steps} steps needs about {need / 1e9:.3g} GB, more than half of "
+                         f"this machine's {limit / 1e9:.3g} GB")
 
 
 def check_constraint_rank(model: Model, q: np.ndarray, name: str = "q0") -> None:
@@ -143,6 +157,7 @@ def simulate(model: Model, q0: Any, v0: Any, t0: float, tf: float, h: float, inp
     q0, v0 = as_vector(q0, model.nq, "q0"), as_vector(v0, model.nq, "v0")
     rho, tol, max_iter = _rho(rho_inf), _positive(tol, "tol"), newton_iterations(max_iter, "max_iter")
     n = _steps(t0, tf, h)
+    _check_trajectory_memory(model, n, "h")
     if project:
         q0, v0 = project_state(model, q0, v0)
     else:
@@ -182,11 +197,14 @@ def interval_map(model: Model, q0: Any, v0: Any, u0: Any, u1: Any, t0: float, h:
     """
     check_model(model)
     r, s = model.nq, model.n_inputs
+    M, sensitivities, store_steps = positive_int(M, "M"), flag(sensitivities, "sensitivities"), flag(store_steps, "store_steps")
+    if store_steps:
+        _check_trajectory_memory(model, M, "M")
     check_constraint_rank(model, as_vector(q0, r, "q0"))
     out = _core.shooting_interval(model.core, as_vector(q0, r, "q0"), as_vector(v0, r, "v0"),
                                   as_vector(u0, s, "u0"), as_vector(u1, s, "u1"), finite_number(t0, "t0"),
-                                  _positive(h, "h"), positive_int(M, "M"), _rho(rho_inf), _positive(tol, "tol"),
-                                  newton_iterations(max_iter, "max_iter"), bool(sensitivities), bool(store_steps))
+                                  _positive(h, "h"), M, _rho(rho_inf), _positive(tol, "tol"),
+                                  newton_iterations(max_iter, "max_iter"), sensitivities, store_steps)
     rep = out["report"]
     if not rep["ok"]:
         k = rep["failed_step"]

@@ -95,7 +95,7 @@ class ModelBuilder:
         if not coords:
             raise ValueError(f"node {name!r} owns no coordinate: give at least one of x, y, theta")
         self._nodes[name] = coords
-        self._record("add_node", name=name, x=x, y=y, theta=theta)
+        self._record("add_node", name=name, **{axis: coords.get(axis) for axis in AXES})  # the checked values
         return name
 
     def set_gravity(self, gravity: Sequence[float]) -> None:
@@ -167,8 +167,11 @@ class ModelBuilder:
         """Keep the translation of ``node`` on the ground line through ``origin`` along ``direction`` (1 row)."""
         self._need(node, ("x", "y"), "slider")
         dx, dy = vec2(direction, "direction")
-        if math.hypot(dx, dy) == 0.0:
+        length = math.hypot(dx, dy)  # no overflow for (1e200, 1e200), no underflow for (1e-200, 1e-200)
+        if length == 0.0:
             raise ValueError("direction must be non-zero")
+        if abs(length - 1.0) > 4 * np.finfo(float).eps:  # a unit direction stays as given (exact round trip)
+            dx, dy = dx / length, dy / length
         self._record("add_slider", node=node, origin=list(vec2(origin, "origin")), direction=[dx, dy])
         self._constraint_names.append(f"slider({node})")
 
@@ -299,8 +302,14 @@ class ModelBuilder:
 
     def spec(self) -> dict[str, Any]:
         """JSON-able record of the calls made so far; :meth:`Model.from_spec` replays it."""
-        def enc(v: Any) -> Any:
-            return {"fixed": v.value} if isinstance(v, Fixed) else v
+        def enc(v: Any) -> Any:  # numpy scalars (np.float32(0.5) as a coordinate) as Python numbers
+            if isinstance(v, Fixed):
+                return {"fixed": enc(v.value)}
+            if isinstance(v, np.generic):
+                return v.item()
+            if isinstance(v, (list, tuple)):
+                return [enc(e) for e in v]
+            return v
         return {"name": self._name,
                 "calls": [[k, {key: enc(v) for key, v in kw.items()}] for k, kw in self._calls]}
 
@@ -484,7 +493,7 @@ class Model:
                 else:
                     node = kw.pop("node")
                     getattr(b, kind)(node, **kw)
-            except (KeyError, TypeError) as exc:  # a call with missing or unknown arguments
+            except (KeyError, TypeError, AttributeError) as exc:  # a call with missing or unknown arguments
                 raise ValueError(f"spec: call {kind!r} with {kw!r}: {exc}") from None
         return b.build()
 

@@ -134,9 +134,12 @@ def save_plots(sol: Solution, directory: str | os.PathLike, dpi: int = 120, pref
         raise TypeError(f"sol must be a umdms.Solution, got {type(sol).__name__}")
     if prefix is not None and (not isinstance(prefix, str) or Path(prefix).name != prefix or prefix in (".", "..")):
         raise ValueError(f"prefix must be a plain file-name part without folders, got {prefix!r}")
-    dpi = positive_int(dpi, "dpi")
+    dpi = positive_int(dpi, "dpi", maximum=2400, why="a 2400-dpi summary is already ~100 MB of pixels")
     d = Path(directory)
-    d.mkdir(parents=True, exist_ok=True)
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # the folder is a file, or lies under one, or may not be created
+        raise ValueError(f"directory {directory}: cannot create the folder ({exc.strerror or exc})") from None
     pre = f"{prefix}_" if prefix else ""
     figs = {"summary": plot_summary(sol), "output_error": plot_output_error(sol), "phase": plot_phase(sol),
             "inputs": plot_inputs(sol)}

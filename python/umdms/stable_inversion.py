@@ -20,10 +20,10 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from ._checks import flag, positive_int
+from ._checks import flag
 from .integrator import check_constraint_rank
 from .problem import InverseDynamicsProblem
-from .shooting import check_solver_args, rigid_motion
+from .shooting import check_size, check_solver_args, rigid_motion
 from .solution import Solution
 from .statics import zero_dynamics
 
@@ -78,7 +78,9 @@ def solve_stable_inversion(problem: InverseDynamicsProblem, N: int = 240, rho_in
     """
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")
-    N = positive_int(N, "N")
+    # DT's node (q, v, a, λ, u) and its NLP: sizes and memory checked as solve_dt checks them
+    N, _ = check_size(problem.model, N, 1, "stable inversion",
+                      width=4 * problem.model.nq + problem.model.n_constraints + problem.model.n_inputs)
     rho, tol, max_iter, _ = check_solver_args(rho_inf, tol, max_iter, "rigid", None)
     progress = flag(progress, "progress")
     t_total = time.perf_counter()
