@@ -261,7 +261,7 @@ def test_step_counts_and_trajectories_beyond_the_core_are_refused():
     b.add_node("P", x=0.0, y=0.0)
     b.add_point_mass("P", mass=1.0)
     point = b.build()
-    with pytest.raises(ValueError, match="inputs: more than 2\\^31 - 1 steps"):
+    with pytest.raises(ValueError, match="inputs: more than 2\\^31 - 1 rows"):
         _core.simulate(point.core, np.zeros(2), np.zeros(2), 0.0, 0.01, np.zeros((2**32 + 2, 0)), 0.8, 1e-10, 25)
 
 

@@ -131,8 +131,8 @@ void bind_integrator(py::module_& m) {
         bind::check_finite(t0, "t0");
         if (U.rows() < 2 || U.cols() != mo->n_inputs())
           throw std::invalid_argument("inputs must have shape (n_steps + 1, s) with n_steps >= 1");
-        if (U.rows() - 1 > std::numeric_limits<int>::max())
-          throw std::invalid_argument("inputs: more than 2^31 - 1 steps");
+        if (U.rows() > std::numeric_limits<int>::max())  // the step count is an int below
+          throw std::invalid_argument("inputs: more than 2^31 - 1 rows");
         if (!U.allFinite()) throw std::invalid_argument("inputs contain NaN or inf");
         const IntegrationSettings set = make_settings(h, rho, tol, max_iter);
         const Mat Ut = U.transpose();

@@ -197,7 +197,8 @@ def interval_map(model: Model, q0: Any, v0: Any, u0: Any, u1: Any, t0: float, h:
     """
     check_model(model)
     r, s = model.nq, model.n_inputs
-    M, sensitivities, store_steps = positive_int(M, "M"), flag(sensitivities, "sensitivities"), flag(store_steps, "store_steps")
+    M = positive_int(M, "M")
+    sensitivities, store_steps = flag(sensitivities, "sensitivities"), flag(store_steps, "store_steps")
     if store_steps:
         _check_trajectory_memory(model, M, "M")
     check_constraint_rank(model, as_vector(q0, r, "q0"))

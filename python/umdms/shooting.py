@@ -327,8 +327,9 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     ``initial_guess``: "rigid" (the equilibrium motion, paper section 5) or "rigid-zero-velocity";
     ``warm_start``: a Solution over the same [t0, tf] whose nodes start the solve (interpolated if its N
     differs; checked before any work).
-    ``newton_tol``, ``newton_max_iter`` (at most 1000): the integrator's Newton tolerance and iterations; the constraint values must be smooth well below
-    ``tol`` for the steps to converge (1e-10 made N = 320 need 25 iterations instead of 7).
+    ``newton_tol``, ``newton_max_iter`` (at most 1000): the integrator's Newton tolerance and iterations;
+    the constraint values must be smooth well below ``tol`` for the steps to converge (a Newton
+    tolerance of 1e-10 made N = 320 need 25 iterations instead of 7).
     ``line_search``: "auto" (full steps, and Ipopt's filter line search from the same guess if they
     fail), "filter" (Ipopt's default globalization only) or "none" (full steps only).
     ``nlp_solver``: "ipopt"; "sqp": Ipopt's full-step iteration (same L-BFGS update, multiplier

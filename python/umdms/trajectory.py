@@ -138,6 +138,10 @@ class PathTrajectory(Trajectory):
         return p, dp * ds[:, None], ddp * (ds**2)[:, None] + dp * dds[:, None]
 
 
+_NOT_FINITE = ("t, y: the spline through these samples is not finite "
+               "(samples too close together, or values too large)")
+
+
 class Sampled(Trajectory):
     """C² cubic spline through samples (t_k, y_k) with zero slope at both ends (a rest-to-rest
     reading of tabulated data); constant outside [t_0, t_K]."""
@@ -168,7 +172,7 @@ class Sampled(Trajectory):
         off = (h / 6).tolist()                          # A[i, i + 1] = A[i + 1, i] = h_i / 6
         diag = np.concatenate([[h[0] / 3], (h[:-1] + h[1:]) / 3, [h[-1] / 3]]).tolist()
         if not np.all(np.isfinite(rhs)):
-            raise ValueError("t, y: the spline through these samples is not finite (samples too close together, or values too large)")
+            raise ValueError(_NOT_FINITE)
         try:
             pivot, ratio = [diag[0]], [off[0] / diag[0]]  # the elimination's pivots and A[i, i+1] / pivot
             for i in range(1, K):
@@ -186,7 +190,7 @@ class Sampled(Trajectory):
         except (ZeroDivisionError, OverflowError):
             out = np.full_like(rhs, np.nan)
         if not np.all(np.isfinite(out)):
-            raise ValueError("t, y: the spline through these samples is not finite (samples too close together, or values too large)")
+            raise ValueError(_NOT_FINITE)
         return out
 
     def _evaluate(self, t):
