@@ -8,6 +8,7 @@ import umdms
 from umdms import _core, fixed
 from umdms.examples import cart_three_arms
 from umdms.plots import save_plots
+from small_models import point_mass
 
 
 def builder():
@@ -257,12 +258,10 @@ def test_step_counts_and_trajectories_beyond_the_core_are_refused():
     with pytest.raises(TypeError, match="sensitivities must be True or False"):
         umdms.interval_map(model, q0, v0, u, u, 0.0, 0.01, 3, sensitivities="no")
     # A model without inputs takes (n + 1, 0) inputs, which need no memory however many rows they have.
-    b = umdms.ModelBuilder("point")
-    b.add_node("P", x=0.0, y=0.0)
-    b.add_point_mass("P", mass=1.0)
-    point = b.build()
+    point = point_mass()
     with pytest.raises(ValueError, match="inputs: more than 2\\^31 - 1 rows"):
-        _core.simulate(point.core, np.zeros(2), np.zeros(2), 0.0, 0.01, np.zeros((2**32 + 2, 0)), 0.8, 1e-10, 25)
+        _core.simulate(point.core, point.q_ref, np.zeros(point.nq), 0.0, 0.01, np.zeros((2**32 + 2, 0)), 0.8,
+                       1e-10, 25)
 
 
 def test_stable_inversion_checks_its_size():

@@ -1,6 +1,7 @@
 """Direct multiple shooting on the benchmark: solution quality, exact NLP derivatives, parallel = serial."""
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -228,7 +229,7 @@ def test_a_solution_can_be_copied_and_pickled(solution):
 
 def test_a_history_with_nan_loads_back_equal(solution, tmp_path):
     """A failed iterate's dual infeasibility is NaN; NaN equals NaN in == (also inside the history)."""
-    sol = _with(solution, history=[{**h} for h in solution.history])
+    sol = dataclasses.replace(solution, history=[{**h} for h in solution.history])
     sol.history[0]["inf_du"] = float("nan")
     assert umdms.load(sol.save(tmp_path / "nan.npz")) == sol
 
@@ -426,12 +427,6 @@ def test_a_mount_point_with_a_space_is_decoded(tmp_path, monkeypatch):
     assert _checks._cgroup_mounts()[0] == "/my cgroups"
 
 
-def _with(solution, **changes):
-    """A copy of the solution with some fields replaced."""
-    import dataclasses
-    return dataclasses.replace(solution, **changes)
-
-
 @pytest.mark.parametrize("change, match", [
     (lambda s: {"t_nodes": s.t_nodes[::-1].copy()}, "warm_start: its node times do not increase"),
     (lambda s: {"q_nodes": np.full_like(s.q_nodes, np.nan)}, "warm_start: its node times or values contain NaN"),
@@ -441,7 +436,7 @@ def _with(solution, **changes):
 ])
 def test_a_warm_start_that_does_not_fit_the_problem_is_refused(solution, change, match):
     with pytest.raises(ValueError, match=match):
-        umdms.solve_dms(PROBLEM, N=20, progress=False, warm_start=_with(solution, **change(solution)))
+        umdms.solve_dms(PROBLEM, N=20, progress=False, warm_start=dataclasses.replace(solution, **change(solution)))
 
 
 def test_progress_must_be_a_bool():

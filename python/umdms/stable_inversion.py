@@ -26,6 +26,7 @@ from .problem import InverseDynamicsProblem
 from .shooting import check_size, check_solver_args, rigid_motion
 from .solution import Solution
 from .statics import zero_dynamics
+from .transcription import dt_node_width
 
 __all__ = ["solve_stable_inversion", "boundary_rows"]
 
@@ -78,9 +79,7 @@ def solve_stable_inversion(problem: InverseDynamicsProblem, N: int = 240, rho_in
     """
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")
-    # DT's node (q, v, a, λ, u) and its NLP: sizes and memory checked as solve_dt checks them
-    N, _ = check_size(problem.model, N, 1, "stable inversion",
-                      width=4 * problem.model.nq + problem.model.n_constraints + problem.model.n_inputs)
+    N, _ = check_size(problem.model, N, 1, "stable inversion", width=dt_node_width(problem.model))  # DT's NLP
     rho, tol, max_iter, _ = check_solver_args(rho_inf, tol, max_iter, "rigid", None)
     progress = flag(progress, "progress")
     t_total = time.perf_counter()

@@ -42,6 +42,11 @@ def dt_termination(tol: float, constr_viol_tol: float) -> dict[str, Any]:
             "acceptable_dual_inf_tol": 1.0, "acceptable_iter": 2}
 
 
+def dt_node_width(model: Any) -> int:
+    """Variables per step of the DT NLP: q, v, v̇, a (r each), λ (m), u (s)."""
+    return 4 * model.nq + model.n_constraints + model.n_inputs
+
+
 def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8, tol: float = 1e-6,
              max_iter: int = 200, initial_guess: str = "rigid", progress: bool = True,
              ipopt_options: Optional[Mapping[str, Any]] = None, line_search: str = "auto",
@@ -63,7 +68,7 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")
     model = problem.model  # DT's node: q, v, a, λ, u (an upper estimate of its width and memory)
-    N, _ = check_size(model, N, 1, "DT", width=4 * model.nq + model.n_constraints + model.n_inputs)
+    N, _ = check_size(model, N, 1, "DT", width=dt_node_width(model))
     rho, tol, max_iter, options = check_solver_args(rho_inf, tol, max_iter, initial_guess, ipopt_options,
                                                     line_search, nlp_solver)
     nlp_solver = resolve_nlp_solver(nlp_solver, line_search, options)  # DT's own Ipopt options do not count
