@@ -100,5 +100,23 @@ def outputs_and_inputs() -> umdms.Model:
     return b.build()
 
 
+def beam() -> umdms.Model:
+    """A pre-bent, pre-stretched beam chain (non-zero stress everywhere) on a body it is welded to,
+    with one node's x grounded, damping and gravity: every term of the beam and the weld matters."""
+    b = umdms.ModelBuilder("beam")
+    b.add_node("A", x=0.1, y=-0.2, theta=0.3)
+    b.add_rigid_body("A", mass=2.0, com=(0.2, 0.0), inertia=0.1)
+    b.add_node("R", x=0.5, y=-0.1, theta=0.6)
+    b.add_weld("R", on="A", offset=(0.4, 0.05), angle=0.25)
+    b.add_node("S", x=0.9, y=0.2, theta=0.9)
+    b.add_node("T", x=fixed(1.3), y=0.35, theta=0.5)
+    section = dict(EA=50.0, GA=30.0, EI=2.0, rhoA=0.7, rhoI=0.01)
+    b.add_beam("R", "S", **section, damping=0.03, length=0.45)
+    b.add_beam("S", "T", **section, length=0.5)
+    b.add_point_mass("T", mass=0.2)
+    b.set_gravity((0.4, -9.81))
+    return b.build()
+
+
 ALL = {f.__name__: f for f in (rigid_body, point_mass, rotational_spring, translational_spring, rigid_offset,
-                               hinge, fixed_and_slider, outputs_and_inputs)}
+                               hinge, fixed_and_slider, outputs_and_inputs, beam)}

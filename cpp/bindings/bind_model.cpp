@@ -262,4 +262,26 @@ void bind_model(py::module_& m) {
         return Y;
       },
       "model"_a, "Q"_a, "Outputs y(q) for each row of Q (K, r): (K, n_y).");
+
+  m.def(
+      "beam_strain_energy",
+      [](const Model& mo, const std::vector<int>& beams, const Eigen::Ref<const RowMat>& Q) {
+        const int n = static_cast<int>(mo.description().items<Beam>().size());
+        for (int k : beams)
+          if (k < 0 || k >= n)
+            throw std::invalid_argument("beams: index " + std::to_string(k) + " is not a beam of the model (it has " +
+                                        std::to_string(n) + ")");
+        if (Q.cols() != mo.nq()) throw std::invalid_argument("Q must have shape (K, r)");
+        if (!Q.allFinite()) throw std::invalid_argument("Q contains NaN or inf");
+        Vec U(Q.rows());
+        RowMat G = RowMat::Zero(Q.rows(), mo.nq());
+        {
+          py::gil_scoped_release release;
+          for (Index k = 0; k < Q.rows(); ++k) U[k] = beam_strain_energy(mo, beams, Q.row(k).transpose(), 1.0, G.row(k).transpose());
+        }
+        return py::make_tuple(U, G);
+      },
+      "model"_a, "beams"_a, "Q"_a,
+      "Elastic strain energy of the beam elements `beams` (indices in model order) for each row of Q (K, r):\n"
+      "(U (K,), dU/dq (K, r)).");
 }

@@ -147,6 +147,73 @@ void contribute(const TranslationalSpring& e, const State& s, ModelData& d, unsi
   }
 }
 
+
+// The beam's strains e = (ε, γ, κ) at its midpoint and their derivatives in the local coordinates
+// (xa, ya, θa, xb, yb, θb): G = ∂e/∂q (3 × 6) and the Hessians of ε and γ (κ is linear).
+struct BeamStrains {
+  LVec<3> e;
+  LMat<3, 6> G;
+  LMat<6, 6> H_eps, H_gam;
+
+  BeamStrains(const Beam& b, const LVec<6>& q, bool hessians) {
+    const double Linv = 1.0 / b.length, th = 0.5 * (q[2] + q[5]);
+    const Vec2 d = (q.segment<2>(3) - q.head<2>()) * Linv;
+    const Vec2 t(std::cos(th), std::sin(th)), n = perp(t);
+    e << t.dot(d) - 1.0, n.dot(d), (q[5] - q[2]) * Linv;
+    // ∂ε/∂θ̄ = n·d = γ, ∂γ/∂θ̄ = −t·d = −(1 + ε); d enters with ∓1/L, θ̄ with ½ per node.
+    G.row(0) << -Linv * t.transpose(), 0.5 * e[1], Linv * t.transpose(), 0.5 * e[1];
+    G.row(1) << -Linv * n.transpose(), -0.5 * (1.0 + e[0]), Linv * n.transpose(), -0.5 * (1.0 + e[0]);
+    G.row(2) << 0.0, 0.0, -Linv, 0.0, 0.0, Linv;
+    if (!hessians) return;
+    // ε: ∂²/∂d∂θ̄ = n, ∂²/∂θ̄² = −(1 + ε); γ: ∂²/∂d∂θ̄ = −t, ∂²/∂θ̄² = −γ.
+    LMat<6, 1> Pn, Pt;  // (∂d/∂q)ᵀ n and (∂d/∂q)ᵀ t, times ½ for ∂θ̄/∂θ
+    Pn << -Linv * n, 0.0, Linv * n, 0.0;
+    Pt << -Linv * t, 0.0, Linv * t, 0.0;
+    LMat<6, 1> w = LMat<6, 1>::Zero();
+    w[2] = w[5] = 0.5;
+    H_eps = Pn * w.transpose() + w * Pn.transpose() - (1.0 + e[0]) * w * w.transpose();
+    H_gam = -(Pt * w.transpose() + w * Pt.transpose()) - e[1] * w * w.transpose();
+  }
+};
+
+inline LVec<3> beam_stiffness(const Beam& b) { return LVec<3>(b.EA, b.GA, b.EI); }
+
+void contribute(const Beam& b, const State& s, ModelData& d, unsigned req) {
+  const Local<6> L({b.ax, b.ay, b.atheta, b.bx, b.by, b.btheta}, s.q, s.v, s.a);
+  if (req & kMass) {  // consistent: (L/6)[2 1; 1 2] per coordinate pair, with ρA for x, y and ρI for θ
+    LMat<6, 6> Me = LMat<6, 6>::Zero();
+    for (int i = 0; i < 3; ++i) {
+      const double mu = (i == 2 ? b.rhoI : b.rhoA) * b.length / 6.0;
+      Me(i, i) = Me(i + 3, i + 3) = 2.0 * mu;
+      Me(i, i + 3) = Me(i + 3, i) = mu;
+    }
+    L.add_mat(d.M, Me);
+  }
+  if (!(req & (kForces | kTangent))) return;
+  const BeamStrains st(b, L.q, (req & kTangent) != 0);
+  const LVec<3> C = beam_stiffness(b);
+  const LVec<3> edot = st.G * L.v;
+  const LVec<3> sigma = C.cwiseProduct(st.e + b.damping * edot);  // stress resultants N, Q, M
+  if (req & kForces) {
+    LVec<6> ge = b.length * st.G.transpose() * sigma;
+    const Vec2 w = -0.5 * b.rhoA * b.length * s.gravity;
+    ge.head<2>() += w;
+    ge.segment<2>(3) += w;
+    L.add_vec(d.g, ge);
+  }
+  if (req & kTangent) {
+    LMat<3, 6> dedot;  // ∂ė/∂q = ∂(G v)/∂q
+    dedot.row(0) = (st.H_eps * L.v).transpose();
+    dedot.row(1) = (st.H_gam * L.v).transpose();
+    dedot.row(2).setZero();
+    const LMat<3, 6> CG = C.asDiagonal() * st.G;
+    const LMat<6, 6> Ke =
+        b.length * (CG.transpose() * (st.G + b.damping * dedot) + sigma[0] * st.H_eps + sigma[1] * st.H_gam);
+    L.add_mat(d.Kt, Ke);
+    if (b.damping > 0.0) L.add_mat(d.Ct, b.length * b.damping * CG.transpose() * st.G);
+  }
+}
+
 // ---------------------------------------------------------------- constraints
 void contribute(const RigidOffset& c, const State& s, ModelData& d, unsigned req) {
   const Local<5> L({c.tx, c.ty, c.rx, c.ry, c.rtheta}, s.q, s.v, s.v);
@@ -167,6 +234,35 @@ void contribute(const RigidOffset& c, const State& s, ModelData& d, unsigned req
   if (req & kTangent) {
     LMat<5, 5> Kl = LMat<5, 5>::Zero();
     Kl(4, 4) = Rc.dot(s.lam.segment<2>(c.row));
+    L.add_mat(d.Kt, Kl);
+  }
+}
+
+void contribute(const Weld& c, const State& s, ModelData& d, unsigned req) {
+  // The translation rows are those of a rigid offset with b on a; the last row is θb − θa − angle.
+  const Local<6> L({c.ax, c.ay, c.atheta, c.bx, c.by, c.btheta}, s.q, s.v, s.v);
+  const Vec2 Rc = rotation(L.q[2]) * c.offset;
+  if (req & kConstraints) {
+    d.Phi.segment<2>(c.row) = L.q.segment<2>(3) - L.q.head<2>() - Rc;
+    d.Phi[c.row + 2] = L.q[5] - L.q[2] - c.angle;
+    LMat<3, 6> Bl = LMat<3, 6>::Zero();
+    Bl.block<2, 2>(0, 0) = -Mat2::Identity();
+    Bl.block<2, 1>(0, 2) = -perp(Rc);
+    Bl.block<2, 2>(0, 3) = Mat2::Identity();
+    Bl(2, 2) = -1.0;
+    Bl(2, 5) = 1.0;
+    L.add_rows<3>(d.B, c.row, Bl);
+  }
+  if (req & kConstraintRate) {
+    LMat<3, 6> Hl = LMat<3, 6>::Zero();
+    Hl.block<2, 1>(0, 2) = Rc * L.v[2];
+    L.add_rows<3>(d.dBv_dq, c.row, Hl);
+    Hl.block<2, 1>(0, 2) = perp(Rc) * (L.v[2] * L.v[2]);
+    L.add_rows<3>(d.dHv_dq, c.row, Hl);
+  }
+  if (req & kTangent) {
+    LMat<6, 6> Kl = LMat<6, 6>::Zero();
+    Kl(2, 2) = Rc.dot(s.lam.segment<2>(c.row));
     L.add_mat(d.Kt, Kl);
   }
 }
@@ -264,6 +360,23 @@ void evaluate(const Model& model, ModelData& d, const Eigen::Ref<const Vec>& q,
     if constexpr (K::role != Role::input)
       for (const K& item : md.items<K>()) contribute(item, s, d, req);
   });
+}
+
+double beam_strain_energy(const Model& model, const std::vector<int>& beams, const Eigen::Ref<const Vec>& q,
+                          double scale, Eigen::Ref<Vec> grad) {
+  const auto& items = model.description().items<Beam>();
+  double U = 0.0;
+  for (int k : beams) {
+    const Beam& b = items[k];
+    const Local<6> L({b.ax, b.ay, b.atheta, b.bx, b.by, b.btheta}, q, q, q);
+    const BeamStrains st(b, L.q, false);
+    const LVec<3> Ce = beam_stiffness(b).cwiseProduct(st.e);
+    U += 0.5 * b.length * st.e.dot(Ce);
+    const LVec<6> ge = (scale * b.length) * (st.G.transpose() * Ce);
+    for (int i = 0; i < 6; ++i)
+      if (L.c[i].is_free()) grad[L.c[i].index] += ge[i];
+  }
+  return U;
 }
 
 void assemble_input_matrix(const ModelDescription& md, Mat& A) {

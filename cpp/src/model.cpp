@@ -32,6 +32,8 @@ class FieldCheck {
   void operator()(const char* name, double& x, Check check = Check::finite) {
     if (check == Check::nonnegative) {
       if (!std::isfinite(x) || x < 0.0) fail(std::string(name) + " must be finite and >= 0");
+    } else if (check == Check::positive) {
+      if (!std::isfinite(x) || x <= 0.0) fail(std::string(name) + " must be finite and > 0");
     } else if (!std::isfinite(x)) {
       fail(std::string(name) + " must be finite");
     }

@@ -9,7 +9,7 @@ from ._select_core import load_core as _load_core
 _core = _load_core()  # umdms._core from here on: the build of the C++ core for this CPU
 core_build: str = _core.build  # "x86-64-v3" (AVX2/FMA kernels) or "baseline"
 
-from .model import Evaluation, Fixed, Model, ModelBuilder, fixed
+from .model import Evaluation, Fixed, Model, ModelBuilder, fixed, rectangular_section
 from .statics import (
     Equilibrium,
     ZeroDynamics,
@@ -40,7 +40,7 @@ from . import examples
 __version__ = "0.1.0"
 
 __all__ = [
-    "_core", "core_build", "examples", "Evaluation", "Fixed", "Model", "ModelBuilder", "fixed", "Equilibrium",
+    "_core", "core_build", "examples", "Evaluation", "Fixed", "Model", "ModelBuilder", "fixed", "rectangular_section", "Equilibrium",
     "ZeroDynamics", "equilibrium_rate", "solve_kinematics", "static_equilibrium", "zero_dynamics",
     "zero_dynamics_poles", "IntegrationError", "IntervalMap", "SimulationResult", "generalized_alpha_parameters",
     "interval_map", "project_state", "simulate", "objective", "trajectory", "InverseDynamicsProblem",

@@ -32,7 +32,7 @@ import numpy as np
 from . import _core
 from ._checks import as_vector, finite_number, nonnegative_number, vec2
 
-__all__ = ["fixed", "Fixed", "ModelBuilder", "Model", "Evaluation"]
+__all__ = ["fixed", "Fixed", "ModelBuilder", "Model", "Evaluation", "rectangular_section"]
 
 AXES = ("x", "y", "theta")
 
@@ -50,6 +50,22 @@ class Fixed:
 def fixed(value: float = 0.0) -> Fixed:
     """Mark a nodal coordinate as fixed to ground at ``value``."""
     return Fixed(finite_number(value, "fixed value"))
+
+
+def rectangular_section(*, E: float, G: float, density: float, width: float, thickness: float,
+                        shear_correction: float = 5.0 / 6.0) -> dict[str, float]:
+    """EA, GA, EI, rhoA, rhoI of a solid rectangular section bending about its width (for
+    :meth:`ModelBuilder.add_beam`): A = width·thickness, I = width·thickness³/12, GA = κ G A."""
+    vals = {}
+    for key, v in (("E", E), ("G", G), ("density", density), ("width", width), ("thickness", thickness),
+                   ("shear_correction", shear_correction)):
+        vals[key] = finite_number(v, key)
+        if vals[key] <= 0.0:
+            raise ValueError(f"{key} must be > 0, got {vals[key]}")
+    A = vals["width"] * vals["thickness"]
+    I = vals["width"] * vals["thickness"] ** 3 / 12.0
+    return {"EA": vals["E"] * A, "GA": vals["shear_correction"] * vals["G"] * A, "EI": vals["E"] * I,
+            "rhoA": vals["density"] * A, "rhoI": vals["density"] * I}
 
 
 def coordinate_name(node: str, axis: str) -> str:
@@ -75,6 +91,7 @@ class ModelBuilder:
         self._output_names: list[str] = []
         self._fixed_coords: set[tuple[str, str]] = set()
         self._forced_coords: set[tuple[str, str]] = set()
+        self._beam_count = 0
 
     # ------------------------------------------------------------------ nodes
     def add_node(self, name: str, *, x: float | Fixed | None = None, y: float | Fixed | None = None,
@@ -139,7 +156,89 @@ class ModelBuilder:
                      rest_length=nonnegative_number(rest_length, "rest_length"),
                      offset_a=list(oa), offset_b=list(ob))
 
+    def add_beam(self, a: str, b: str, *, EA: float, GA: float, EI: float, rhoA: float, rhoI: float,
+                 damping: float = 0.0, length: float | None = None) -> None:
+        """Geometrically exact planar beam element from node a to node b (both with x, y, theta).
+
+        Stiffness EA (axial), GA (shear, with the correction factor), EI (bending); inertia rhoA (mass
+        per length) and rhoI (rotary inertia per length); ``damping`` the stiffness-proportional
+        coefficient [s]. The element is stress-free when straight of ``length`` (default: the distance
+        of the nodes' reference positions) with both node rotations equal to its direction: a node's
+        theta is the angle of the cross-section's normal (the beam axis), see docs/theory.md §1.4.
+        :meth:`mesh_beam` meshes a whole link; :func:`rectangular_section` gives the five constants.
+        """
+        self._two_nodes(a, b, AXES, "beam")
+        if length is None:
+            pa, pb = self._reference(a), self._reference(b)
+            length = math.hypot(pb[0] - pa[0], pb[1] - pa[1])
+            if not length > 0.0:
+                raise ValueError(f"beam: nodes {a!r} and {b!r} have the same reference position; give length")
+        length = finite_number(length, "length")
+        if length <= 0.0:
+            raise ValueError(f"length must be > 0, got {length}")
+        values = {}
+        for key, val in (("EA", EA), ("GA", GA), ("EI", EI)):
+            values[key] = finite_number(val, key)
+            if values[key] <= 0.0:
+                raise ValueError(f"{key} must be > 0, got {values[key]}")
+        self._record("add_beam", a=a, b=b, **values, rhoA=nonnegative_number(rhoA, "rhoA"),
+                     rhoI=nonnegative_number(rhoI, "rhoI"), damping=nonnegative_number(damping, "damping"),
+                     length=length)
+        self._beam_count += 1
+
+    def mesh_beam(self, root: str, *, length: float, elements: int, EA: float, GA: float, EI: float,
+                      rhoA: float, rhoI: float, damping: float = 0.0, prefix: str | None = None) -> list[str]:
+        """Mesh a straight link of ``length`` from ``root`` along the root's reference rotation into
+        ``elements`` equal beam elements; returns the node names from root to tip.
+
+        The new nodes (``prefix`` + "1" … , default ``root + "."``) get free x, y, theta at their
+        stress-free reference positions. Clamp the root to a body with :meth:`add_weld`, put a payload on
+        the tip with :meth:`add_point_mass`. The beams are elements ``beam_count`` … of the model, in
+        order from the root (what :func:`umdms.problem.strain_energy` refers to).
+        """
+        self._need(root, AXES, "beam mesh")
+        n = elements
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise ValueError(f"elements must be an integer >= 1, got {n!r}")
+        length = finite_number(length, "length")
+        if length <= 0.0:
+            raise ValueError(f"length must be > 0, got {length}")
+        prefix = f"{root}." if prefix is None else prefix
+        if not isinstance(prefix, str):
+            raise TypeError(f"prefix must be a str, got {type(prefix).__name__}")
+        names = [f"{prefix}{i}" for i in range(1, int(n) + 1)]
+        for name in names:
+            if name in self._nodes:
+                raise ValueError(f"beam mesh: node {name!r} already exists (choose another prefix)")
+        x0, y0 = self._reference(root)
+        th = self._nodes[root]["theta"]
+        th = th.value if isinstance(th, Fixed) else th
+        nodes = [root]
+        for i, name in enumerate(names, start=1):
+            s = length * i / n
+            self.add_node(name, x=x0 + s * math.cos(th), y=y0 + s * math.sin(th), theta=th)
+            self.add_beam(nodes[-1], name, EA=EA, GA=GA, EI=EI, rhoA=rhoA, rhoI=rhoI, damping=damping,
+                          length=length / n)
+            nodes.append(name)
+        return nodes
+
+    @property
+    def beam_count(self) -> int:
+        """The number of beam elements added so far (the index the next one gets)."""
+        return self._beam_count
+
     # ------------------------------------------------------------------ constraints
+    def add_weld(self, node: str, *, on: str, offset: Sequence[float] = (0.0, 0.0), angle: float | None = None) -> None:
+        """Clamp ``node`` to the rotation node ``on``: its position at the body-frame ``offset`` of ``on``
+        and its rotation at θ_on + ``angle`` (default: the difference of their reference rotations), 3 rows."""
+        self._two_nodes(node, on, AXES, "weld")
+        if angle is None:
+            ta, tb = (self._nodes[n]["theta"] for n in (on, node))
+            angle = (tb.value if isinstance(tb, Fixed) else tb) - (ta.value if isinstance(ta, Fixed) else ta)
+        self._record("add_weld", node=node, on=on, offset=list(vec2(offset, "offset")),
+                     angle=finite_number(angle, "angle"))
+        self._constraint_names += [f"weld({node} on {on}).{c}" for c in ("x", "y", "theta")]
+
     def add_rigid_offset(self, node: str, *, on: str, offset: Sequence[float]) -> None:
         """Fix the translation of ``node`` to the rotation node ``on`` at a body-frame offset (2 rows)."""
         self._two_nodes(node, on, ("x", "y"), "rigid offset")
@@ -289,6 +388,11 @@ class ModelBuilder:
             if axis not in coords:
                 raise ValueError(f"{what}: node {node!r} has no coordinate {axis!r} "
                                  f"(it owns {', '.join(coords)})")
+
+    def _reference(self, node: str) -> tuple[float, float]:
+        """The reference position of a node with x and y (fixed or free)."""
+        c = self._nodes[node]
+        return tuple(v.value if isinstance(v, Fixed) else float(v) for v in (c["x"], c["y"]))  # type: ignore[return-value]
 
     def _need_free(self, node: str, axis: str, what: str) -> None:
         self._need(node, (axis,), what)
@@ -526,6 +630,12 @@ _CALLS: dict[str, _Call] = {
     "add_translational_spring": _Call(("a", "b"), "translational_spring", lambda c, kw: _core.TranslationalSpring(
         a=c.point(kw["a"], kw["offset_a"]), b=c.point(kw["b"], kw["offset_b"]), stiffness=kw["stiffness"],
         damping=kw["damping"], rest_length=kw["rest_length"])),
+    "add_beam": _Call(("a", "b"), "beam", lambda c, kw: _core.Beam(
+        *(c.coord(kw[n], axis) for n in ("a", "b") for axis in AXES), length=kw["length"], EA=kw["EA"],
+        GA=kw["GA"], EI=kw["EI"], rhoA=kw["rhoA"], rhoI=kw["rhoI"], damping=kw["damping"])),
+    "add_weld": _Call(("node",), "weld", lambda c, kw: _core.Weld(
+        *(c.coord(kw[n], axis) for n in ("on", "node") for axis in AXES), offset=np.asarray(kw["offset"]),
+        angle=kw["angle"])),
     "add_rigid_offset": _Call(("node",), "rigid_offset", lambda c, kw: _core.RigidOffset(
         tx=c.coord(kw["node"], "x"), ty=c.coord(kw["node"], "y"), rx=c.coord(kw["on"], "x"),
         ry=c.coord(kw["on"], "y"), rtheta=c.coord(kw["on"], "theta"), offset=np.asarray(kw["offset"]))),

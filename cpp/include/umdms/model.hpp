@@ -54,6 +54,7 @@ struct Point {
 enum class Check {
   finite,           // double, Vec2; a Coord's fixed value and a Point's offset are always checked finite
   nonnegative,      // double: finite and >= 0
+  positive,         // double: finite and > 0
   free,             // Coord: a free coordinate (not fixed to ground)
   direction,        // Vec2: finite and non-zero; normalized unless already of unit length
   index,            // int: a free coordinate
@@ -119,6 +120,30 @@ struct TranslationalSpring {  // force along the line a→b: k (l − l0) + d l�
   }
 };
 
+// Geometrically exact (Reissner/Simo) planar beam between nodes a and b, each with x, y, theta
+// (docs/theory.md §1.4). Linear interpolation of positions and rotations, strains at the midpoint
+// (one-point reduced integration, free of shear locking): axial ε = t·d − 1, shear γ = n·d and
+// curvature κ = (θb − θa)/L, with d = (p_b − p_a)/L, t = (cos θ̄, sin θ̄), n = (−sin θ̄, cos θ̄),
+// θ̄ = (θa + θb)/2. Stress resultants C (e + damping ė) with C = diag(EA, GA, EI): damping is the
+// stiffness-proportional Rayleigh coefficient [s]. The node rotation is the cross-section's angle,
+// so the beam is stress-free when straight with θa = θb = its direction. Consistent, constant mass.
+struct Beam {
+  static constexpr const char* name = "beam";
+  static constexpr Role role = Role::element;
+  Coord ax, ay, atheta, bx, by, btheta;
+  double length = 0.0;            // reference (stress-free) length L
+  double EA = 0.0, GA = 0.0, EI = 0.0;  // axial, shear (with its correction factor), bending stiffness
+  double rhoA = 0.0, rhoI = 0.0;  // mass and rotary inertia per length
+  double damping = 0.0;
+  template <class V, class S>
+  static void fields(V& v, S& s) {
+    v("ax", s.ax), v("ay", s.ay), v("atheta", s.atheta), v("bx", s.bx), v("by", s.by), v("btheta", s.btheta),
+        v("length", s.length, Check::positive), v("EA", s.EA, Check::positive), v("GA", s.GA, Check::positive),
+        v("EI", s.EI, Check::positive), v("rhoA", s.rhoA, Check::nonnegative),
+        v("rhoI", s.rhoI, Check::nonnegative), v("damping", s.damping, Check::nonnegative);
+  }
+};
+
 // ---- constraints (rows of Φ) ----
 struct RigidOffset {  // translation node t fixed to rotation node r at body-frame offset
   static constexpr const char* name = "rigid_offset";
@@ -130,6 +155,20 @@ struct RigidOffset {  // translation node t fixed to rotation node r at body-fra
   template <class V, class S>
   static void fields(V& v, S& s) {
     v("tx", s.tx), v("ty", s.ty), v("rx", s.rx), v("ry", s.ry), v("rtheta", s.rtheta), v("offset", s.offset);
+  }
+};
+struct Weld {  // node b rigidly fixed to rotation node a: p_b = p_a + R(θa) offset, θb = θa + angle
+  static constexpr const char* name = "weld";
+  static constexpr Role role = Role::constraint;
+  static constexpr int rows = 3;
+  Coord ax, ay, atheta, bx, by, btheta;
+  Vec2 offset = Vec2::Zero();  // in a's body frame
+  double angle = 0.0;
+  int row = -1;
+  template <class V, class S>
+  static void fields(V& v, S& s) {
+    v("ax", s.ax), v("ay", s.ay), v("atheta", s.atheta), v("bx", s.bx), v("by", s.by), v("btheta", s.btheta),
+        v("offset", s.offset), v("angle", s.angle);
   }
 };
 struct Hinge {  // two nodes share their translation
@@ -236,8 +275,8 @@ struct KindTag {
 };
 
 // Every kind, in the order evaluate() assembles them and the model text writes elements.
-using Kinds = KindList<RigidBody, PointMass, RotationalSpring, TranslationalSpring,  //
-                       RigidOffset, Hinge, FixedCoordinate, Slider,                 //
+using Kinds = KindList<RigidBody, PointMass, RotationalSpring, TranslationalSpring, Beam,  //
+                       RigidOffset, Weld, Hinge, FixedCoordinate, Slider,                 //
                        ForceInput, TorqueInput,                                     //
                        CoordinateOutput, PointOutput, LinearOutput>;
 
@@ -346,6 +385,12 @@ struct ModelData {
 void evaluate(const Model& model, ModelData& data, const Eigen::Ref<const Vec>& q,
               const Eigen::Ref<const Vec>& v, const Eigen::Ref<const Vec>& a,
               const Eigen::Ref<const Vec>& lambda, double t, unsigned request);
+
+// Elastic strain energy U = Σ_e (L/2) eᵀ C e of the beams `beams` (indices into items<Beam>()) at q
+// (length r); adds scale · ∂U/∂q to grad (length r). Indices are the caller's duty (checked by the
+// bindings). No allocation.
+double beam_strain_energy(const Model& model, const std::vector<int>& beams, const Eigen::Ref<const Vec>& q,
+                          double scale, Eigen::Ref<Vec> grad);
 
 // A (r × s, zero on entry) from the input items of a validated description (evaluate.cpp).
 void assemble_input_matrix(const ModelDescription& description, Mat& A);
