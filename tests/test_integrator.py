@@ -119,9 +119,10 @@ def amplification_matrix(omega: float, h: float, rho: float) -> np.ndarray:
 
 @pytest.mark.parametrize("rho", [0.0, 0.5, 0.8, 1.0])
 def test_shift_start_sets_the_pseudo_acceleration_of_the_shifted_time(rho):
-    """The scheme's a approximates v̇(t + (α_m − α_f) h): shift_start puts a there (O(h²) in general, O(h³)
-    for this oscillator, whose v̇ depends on q only), while start() leaves a = v̇(t), off by (α_m − α_f) h v̈
-    (0.005 at ρ∞ = 0.8 and 0.045 at ρ∞ = 0 here)."""
+    """The scheme's a approximates v̇(t + δ), δ = (α_m − α_f) h: shift_start puts a there by one Newmark
+    step (γ = 1, β = ½) of length δ, O(δ²) off in general, while start() leaves a = v̇(t), off by δ v̈
+    (0.005 at ρ∞ = 0.8 and 0.045 at ρ∞ = 0 here). On θ̈ = −ω² θ the step gives
+    a = −ω² (θ0 + δ ω0) / (1 + ω² δ²/2)."""
     omega, h, th0, om0 = 3.0, 1e-2, 0.3, 0.5
     p = umdms.generalized_alpha_parameters(rho)
     delta = (p["alpha_m"] - p["alpha_f"]) * h
@@ -130,9 +131,9 @@ def test_shift_start_sets_the_pseudo_acceleration_of_the_shifted_time(rho):
     s = stepper.start([th0], [om0], 0.0, np.zeros(0))
     assert s.a[0] == s.vdot[0]
     stepper.shift_start(s, np.zeros(0), np.zeros(0))
+    assert s.a[0] == pytest.approx(-omega**2 * (th0 + delta * om0) / (1 + 0.5 * (omega * delta) ** 2), rel=1e-10, abs=1e-14)
     exact = -omega**2 * (th0 * np.cos(omega * delta) + om0 / omega * np.sin(omega * delta))
-    # what is left is the Taylor state's δ³/6 θ⃛(0) = −δ³/6 ω² ω0, times −ω²
-    assert abs(s.a[0] - exact) <= 1.05 * omega**4 * abs(delta) ** 3 * om0 / 6 + 1e-12
+    assert abs(s.a[0] - exact) <= 1.05 * 0.5 * omega**4 * delta**2 * th0 + 1e-12  # the leading δ² term
     assert s.vdot[0] == pytest.approx(-omega**2 * th0, rel=1e-12)  # the true acceleration stays that of t
 
 
@@ -199,8 +200,13 @@ def test_non_convergence_is_reported_with_the_step():
     model = cart_three_arms()
     q0 = cart_three_arms_initial_configuration(model)
     with pytest.raises(umdms.IntegrationError, match="Newton did not converge in step 1") as info:
-        umdms.simulate(model, q0, np.zeros(16), 0.0, 0.1, 0.01, np.full((11, 3), 1e4), max_iter=1, tol=1e-15)
+        umdms.simulate(model, q0, np.zeros(16), 0.0, 0.1, 0.01, np.full((11, 3), 1e4), max_iter=1, tol=1e-15,
+                       rho_inf=1.0)
     assert info.value.step == 1 and info.value.residual > 1e-15
+    # For ρ∞ < 1 the second-order start is a Newton step of its own, and fails first.
+    with pytest.raises(umdms.IntegrationError, match="second-order start failed: Newton did not converge") as info:
+        umdms.simulate(model, q0, np.zeros(16), 0.0, 0.1, 0.01, np.full((11, 3), 1e4), max_iter=1, tol=1e-15)
+    assert info.value.step == 0 and info.value.residual > 1e-15
 
 
 def test_inconsistent_initial_state_is_rejected_or_projected():

@@ -31,13 +31,24 @@ def end_state(p, M, rho):
 
 def fd_jacobian(p0, M, rho):
     # Steps balance truncation and round-off: states are O(1); the end state moves by O(h²) per unit input.
+    # Fourth-order differences: a start off the manifold (a perturbed x8 breaks a hinge) makes a column
+    # of norm 600 whose second-order difference carries a 3e-6 truncation error at 1e-5.
     eps = np.r_[np.full(32, 1e-5), np.full(6, 1e-2)]
     cols = []
     for j in range(p0.size):
         d = np.zeros_like(p0)
         d[j] = eps[j]
-        cols.append((end_state(p0 + d, M, rho) - end_state(p0 - d, M, rho)) / (2 * eps[j]))
+        f = [end_state(p0 + k * d, M, rho) for k in (-2, -1, 1, 2)]
+        cols.append((f[0] - 8 * f[1] + 8 * f[2] - f[3]) / (12 * eps[j]))
     return np.array(cols).T
+
+
+def column_errors(J, J_fd):
+    """Relative error per column. A column that vanishes in exact arithmetic (at ρ∞ = 0 the end state of one
+    step does not depend on the velocity of a massless node) holds only the differences' round-off, so a
+    column is measured against at least 1e-6 of the largest: its error must still be below 1e-12 of it."""
+    norms = np.linalg.norm(J_fd, axis=0)
+    return np.linalg.norm(J - J_fd, axis=0) / np.maximum(norms, 1e-6 * norms.max())
 
 
 @pytest.mark.parametrize("M, rho", [(1, 0.0), (3, 0.5), (5, 0.8), (3, 1.0), (10, 0.8)])
@@ -47,7 +58,7 @@ def test_interval_jacobian_matches_central_differences_in_every_column(M, rho, s
     out = umdms.interval_map(MODEL, q0, v0, u0, u1, 0.0, H, M, rho_inf=rho, tol=1e-14)
     assert out.jacobian.shape == (32, 38)
     J_fd = fd_jacobian(np.concatenate([q0, v0, u0, u1]), M, rho)
-    col_err = np.linalg.norm(out.jacobian - J_fd, axis=0) / np.linalg.norm(J_fd, axis=0)
+    col_err = column_errors(out.jacobian, J_fd)
     assert np.max(col_err) < 1e-6, f"worst column {np.argmax(col_err)}: {np.max(col_err):.2e}"
 
 
@@ -57,7 +68,7 @@ def test_interval_jacobian_at_an_inconsistent_state():
     q0 = q0 + 1e-4 * np.random.default_rng(7).standard_normal(16)
     out = umdms.interval_map(MODEL, q0, v0, u0, u1, 0.0, H, 4, rho_inf=0.8, tol=1e-14)
     J_fd = fd_jacobian(np.concatenate([q0, v0, u0, u1]), 4, 0.8)
-    col_err = np.linalg.norm(out.jacobian - J_fd, axis=0) / np.linalg.norm(J_fd, axis=0)
+    col_err = column_errors(out.jacobian, J_fd)
     assert np.max(col_err) < 1e-6
 
 

@@ -331,19 +331,21 @@ def test_a_failing_solve_reports_honestly():
     assert np.isnan(failed.objective)  # never evaluated successfully: no objective to report
 
 
-@pytest.mark.parametrize("N", [40, pytest.param(320, marks=pytest.mark.slow)])
-def test_full_steps_and_the_filter_line_search_reach_the_same_solution(N):
-    """line_search="auto" takes full steps; Ipopt's filter takes its own path (more iterations at N = 320)
-    to the same optimum at the default tolerance: J to 1e-7, β to 1e-3 of its peak (the optimum is flat
-    along the slow decay of β into the pre-actuation phase), both within the dense output bound.
-    (At tol = 1e-9 the filter path stops "acceptable" at N = 320 with inputs that oscillate from node
-    to node: outputs at the nodes and ∫β² over the nodes do not see that direction.)"""
+@pytest.mark.parametrize("N, filter_tol, J_tol", [(40, 1e-6, 1e-7), pytest.param(320, 1e-8, 2e-7, marks=pytest.mark.slow)])
+def test_full_steps_and_the_filter_line_search_reach_the_same_solution(N, filter_tol, J_tol):
+    """line_search="auto" takes full steps; Ipopt's filter takes its own path (more iterations) to the same
+    optimum: J to J_tol, β to 1e-3 of its peak (the optimum is flat along the slow decay of β into the
+    pre-actuation phase), both within the dense output bound. At N = 320 the filter path, stopped at the
+    default tolerance, is still 5.8e-7 above the full steps' J in that flat direction (β(t0) 5.7e-4 rad
+    against 9.5e-5), so it runs to 1e-8 there, where it stops "acceptable" 1.25e-7 above (β within
+    2.6e-4 of its peak); at tol = 1e-9 its inputs oscillate from node to node: outputs at the nodes and
+    ∫β² over the nodes do not see that direction."""
     auto = umdms.solve_dms(PROBLEM, N=N, M=5, threads=2, progress=False)
-    filt = umdms.solve_dms(PROBLEM, N=N, M=5, threads=2, progress=False, line_search="filter")
+    filt = umdms.solve_dms(PROBLEM, N=N, M=5, threads=2, progress=False, line_search="filter", tol=filter_tol)
     assert auto.success and filt.success and "full steps failed" not in auto.message
     assert auto.iterations <= filt.iterations
     assert np.max(np.abs(auto.internal - filt.internal)) < 1e-3 * np.max(np.abs(filt.internal))
-    assert abs(auto.objective - filt.objective) < 1e-7 * filt.objective
+    assert abs(auto.objective - filt.objective) < J_tol * filt.objective
     assert max(auto.output_error()["dense_max"], filt.output_error()["dense_max"]) < 1e-4
 
 

@@ -111,8 +111,10 @@ void bind_integrator(py::module_& m) {
             bind::check_vector(s.vdot, st.model->nq(), "state.vdot");
             bind::check_vector(s.lambda, st.model->n_constraints(), "state.lam");
             bind::check_finite(s.t, "state.t");
-            if (!shift_start(*st.model, st.ws, st.set.scheme, st.set.h, u, u_rate, s))
-              throw std::invalid_argument("[M B^T; B 0] is singular at the Taylor state");
+            const StepReport rep = shift_start(*st.model, st.ws, st.set.scheme, st.set.h, u, u_rate, st.set.newton, s, false);
+            if (!rep.converged)
+              throw std::invalid_argument("second-order start: the step to t + (alpha_m - alpha_f) h did "
+                                          "not converge (residual " + std::to_string(rep.residual) + ")");
           },
           "state"_a, "u"_a, "u_rate"_a,
           "After start(): a = vdot at t + (alpha_m - alpha_f) h, what the scheme's a approximates (second-order "

@@ -34,6 +34,15 @@ GeneralizedAlphaWorkspace::GeneralizedAlphaWorkspace(const Model& model)
   shifted.lambda = Vec::Zero(model.n_constraints());
 }
 
+GeneralizedAlpha GeneralizedAlpha::newmark(double gamma, double beta) {
+  GeneralizedAlpha p(1.0);
+  p.rho_inf = -1.0;  // not a member of the ρ∞ family
+  p.alpha_m = p.alpha_f = 0.0;
+  p.gamma = gamma;
+  p.beta = beta;
+  return p;
+}
+
 bool regular(const Eigen::PartialPivLU<Mat>& lu) {
   if (lu.rows() == 0) return true;
   const auto pivots = lu.matrixLU().diagonal().cwiseAbs();
@@ -72,19 +81,27 @@ bool start(const Model& model, GeneralizedAlphaWorkspace& ws, const Eigen::Ref<c
   return true;
 }
 
-bool shift_start(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
-                 const Eigen::Ref<const Vec>& u, const Eigen::Ref<const Vec>& u_rate, StepState& s) {
+StepReport shift_start(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
+                       const Eigen::Ref<const Vec>& u, const Eigen::Ref<const Vec>& u_rate,
+                       const NewtonSettings& newton, StepState& s, bool tangent_at_solution) {
   const double delta = (p.alpha_m - p.alpha_f) * h;
-  if (delta == 0.0) return true;
+  if (delta == 0.0) {
+    StepReport rep;
+    rep.converged = true;
+    return rep;
+  }
   StepState& z = ws.shifted;
-  z.t = s.t + delta;
-  z.q = s.q + delta * s.v + (0.5 * delta * delta) * s.vdot;
-  z.v = s.v + delta * s.vdot;
+  z.t = s.t;
+  z.q = s.q;
+  z.v = s.v;
+  z.vdot = s.vdot;
+  z.a = s.vdot;
   z.lambda = s.lambda;
   ws.u_shifted = u + delta * u_rate;
-  if (!start(model, ws, ws.u_shifted, z)) return false;
-  s.a = z.vdot;
-  return true;
+  const StepReport rep =
+      step(model, ws, kStartStep, delta, ws.u_shifted, newton, z, tangent_at_solution);
+  if (rep.converged) s.a = z.vdot;
+  return rep;
 }
 
 StepReport step(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,

@@ -51,7 +51,7 @@ std::size_t heap_bytes(const IntegratorWorkspace& ws) {
   const Sensitivity& d = ws.sens;
   return heap_bytes(g.data) + sum(g.S, g.lu, g.rhs, g.sol, g.q_prev, g.v_prev, g.vdot_prev, g.a_prev, g.zero_r, g.u_shifted) +
          bytes(g.shifted) + bytes(ws.state) + sum(ws.u, ws.u_rate) +
-         sum(d.dq, d.dv, d.dvdot, d.da, d.hist, d.dvdot0, d.dv0, d.shift_coupling, d.rhs, d.sol, d.dBvdot_dq, d.qr,
+         sum(d.dq, d.dv, d.dvdot, d.da, d.hist, d.dvdot0, d.dv0, d.dvdot_start, d.rhs, d.sol, d.dBvdot_dq, d.qr,
              d.qr_work, d.N, d.NtK, d.NtM, d.NtC, d.NtA, d.Kz, d.lu_z, d.rhs_z, d.y);
 }
 
@@ -90,11 +90,16 @@ bool begin(const Model& model, IntegratorWorkspace& ws, double t0, const Eigen::
 }
 
 // a0 to second order (shift_start), with u(t) = ws.u + (t − t0) ws.u_rate near t0.
-bool shift(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set, IntegrationReport& rep) {
-  if (shift_start(model, ws.ga, set.scheme, set.h, ws.u, ws.u_rate, ws.state)) return true;
+bool shift(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set, bool tangent,
+           IntegrationReport& rep) {
+  const StepReport sr = shift_start(model, ws.ga, set.scheme, set.h, ws.u, ws.u_rate, set.newton, ws.state, tangent);
+  rep.newton_iterations += sr.iterations;
+  if (sr.converged) return true;
   rep.failed_step = 0;
-  rep.message =
-      "second-order start failed: [M B^T; B 0] singular or non-finite at the Taylor state t0 + (alpha_m - alpha_f) h";
+  rep.residual = sr.residual;
+  rep.message = "second-order start failed: Newton did not converge in the step to t0 + "
+                "(alpha_m - alpha_f) h: residual " + sci(sr.residual) + " after " + std::to_string(sr.iterations) +
+                " iterations";
   return false;
 }
 
@@ -146,7 +151,7 @@ IntegrationReport shooting_interval(const Model& model, IntegratorWorkspace& ws,
   if (jac && !start_sensitivity(model, ws.ga, ws.state, ws.sens)) return singular_sensitivity(rep, 0);
   const double length = steps * set.h;
   ws.u_rate = (u1 - u0) / length;
-  if (!shift(model, ws, set, rep)) return rep;
+  if (!shift(model, ws, set, jac != nullptr, rep)) return rep;
   if (jac && !shift_start_sensitivity(model, ws.ga, set.scheme, set.h, 1.0 / length, ws.sens))
     return singular_sensitivity(rep, 0);
   store(ws.state, traj, 0);
@@ -177,7 +182,7 @@ IntegrationReport simulate(const Model& model, IntegratorWorkspace& ws, const In
   if (!begin(model, ws, t0, q0, v0, rep)) return rep;
   if (U.cols() > 1) ws.u_rate = (U.col(1) - U.col(0)) / set.h;
   else ws.u_rate.setZero();
-  if (!shift(model, ws, set, rep)) return rep;
+  if (!shift(model, ws, set, false, rep)) return rep;
   store(ws.state, &traj, 0);
   for (int n = 1; n < U.cols(); ++n) {
     if (keep_going && n % kCheckEvery == 0 && !keep_going()) return interrupted(rep, n);

@@ -7,7 +7,7 @@ Sensitivity::Sensitivity(const Model& model)
   const Index r = model.nq(), m = model.n_constraints(), nu = model.n_inputs(), np = 2 * r + 2 * nu;
   const Index nz = r - m;
   dq = dv = dvdot = da = hist = dvdot0 = dv0 = Mat::Zero(r, np);
-  shift_coupling = Mat::Zero(r + m, r);
+  dvdot_start = Mat::Zero(r, np);
   rhs = sol = Mat::Zero(r + m, np);
   dBvdot_dq = Mat::Zero(m, r);
   qr_work = Vec::Zero(r);
@@ -20,13 +20,11 @@ Sensitivity::Sensitivity(const Model& model)
 
 namespace {
 
-// dv̇ of the consistent start at z, whose start matrix ws.lu holds: the differentiated start system
+// dv̇ of the consistent start at t0, whose start matrix ws.lu holds: the differentiated start system
 //   M dv̇ + Bᵀ dλ = A du − K_t dq − C_t dv,   B dv̇ = −G dq − 2 D dv,   G = ∂(Bv̇)/∂q + ∂H/∂q, D = ∂(Bv)/∂q,
-// with du = w0 duᵏ + w1 duᵏ⁺¹ and the seeds of the Taylor state at t0 + δ (δ = 0: t0 itself)
-//   dq = [I δI 0 0] + δ²/2 dv̇0,   dv = [0 I 0 0] + δ dv̇0,   dv̇0 = ds.dvdot.
-// Written out by blocks, the seeds cost one (r + m) × r × np product instead of four. Writes dvdot.
-bool start_derivative(const Model& model, GeneralizedAlphaWorkspace& ws, const StepState& z, double delta, double w0,
-                      double w1, Sensitivity& ds, Mat& dvdot) {
+// with du = duᵏ and the seeds dq = [I 0 0 0], dv = [0 I 0 0], written out by blocks. Writes dvdot.
+bool start_derivative(const Model& model, GeneralizedAlphaWorkspace& ws, const StepState& z, Sensitivity& ds,
+                      Mat& dvdot) {
   const Index r = model.nq(), m = model.n_constraints(), nu = model.n_inputs();
   ModelData& d = ws.data;
   // ∂(B v̇)/∂q: the constraint-rate kernel evaluated with v̇ in the place of v.
@@ -36,17 +34,10 @@ bool start_derivative(const Model& model, GeneralizedAlphaWorkspace& ws, const S
   ds.dBvdot_dq += d.dHv_dq;  // G
   ds.rhs.setZero();
   ds.rhs.block(0, 0, r, r) = -d.Kt;
-  ds.rhs.block(0, r, r, r) = -d.Ct - delta * d.Kt;
-  ds.rhs.block(0, 2 * r, r, nu) = w0 * model.input_matrix();
-  ds.rhs.block(0, 2 * r + nu, r, nu) = w1 * model.input_matrix();
+  ds.rhs.block(0, r, r, r) = -d.Ct;
+  ds.rhs.block(0, 2 * r, r, nu) = model.input_matrix();
   ds.rhs.block(r, 0, m, r) = -ds.dBvdot_dq;
-  ds.rhs.block(r, r, m, r) = -2.0 * d.dBv_dq - delta * ds.dBvdot_dq;
-  if (delta != 0.0) {
-    const double c2 = 0.5 * delta * delta;
-    ds.shift_coupling.topRows(r) = c2 * d.Kt + delta * d.Ct;
-    ds.shift_coupling.bottomRows(m) = c2 * ds.dBvdot_dq + (2.0 * delta) * d.dBv_dq;
-    ds.rhs.noalias() -= ds.shift_coupling * ds.dvdot;
-  }
+  ds.rhs.block(r, r, m, r) = -2.0 * d.dBv_dq;
   ds.sol = ws.lu.solve(ds.rhs);
   dvdot = ds.sol.topRows(r);
   return dvdot.allFinite();
@@ -60,7 +51,7 @@ bool start_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const 
   ds.dv.setZero();
   ds.dq.leftCols(r).setIdentity();
   ds.dv.middleCols(r, r).setIdentity();
-  if (!start_derivative(model, ws, s, 0.0, 1.0, 0.0, ds, ds.dvdot)) return false;
+  if (!start_derivative(model, ws, s, ds, ds.dvdot)) return false;
   ds.da = ds.dvdot;
   return true;
 }
@@ -69,8 +60,17 @@ bool shift_start_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, 
                              double w1_rate, Sensitivity& ds) {
   const double delta = (p.alpha_m - p.alpha_f) * h;
   if (delta == 0.0) return true;
+  const Index r = model.nq();
   const double w1 = delta * w1_rate;
-  return start_derivative(model, ws, ws.shifted, delta, 1.0 - w1, w1, ds, ds.da);
+  ds.dvdot_start = ds.dvdot;
+  if (!step_sensitivity(model, ws, kStartStep, delta, 1.0 - w1, w1, ds)) return false;
+  ds.da = ds.dvdot;  // a = v̇ in Newmark's scheme
+  ds.dvdot = ds.dvdot_start;
+  ds.dq.setZero();
+  ds.dv.setZero();
+  ds.dq.leftCols(r).setIdentity();
+  ds.dv.middleCols(r, r).setIdentity();
+  return ds.da.allFinite();
 }
 
 bool step_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,

@@ -9,6 +9,7 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace umdms {
 
@@ -136,6 +137,7 @@ void newton_equilibrium(const Model& model, ModelData& d, const Eigen::Ref<const
     return S;
   };
   double res = assemble(out.q, lam, u);
+  bool at_floor = false;  // the last full step moved q by less than tol: what is left is round-off
   for (int it = 0; it < s.max_iter; ++it, ++out.iterations) {
     out.residual = res;
     if (!std::isfinite(res)) break;
@@ -146,6 +148,17 @@ void newton_equilibrium(const Model& model, ModelData& d, const Eigen::Ref<const
       break;
     }
     const Vec step = -lu_S.solve(F);
+    // A stiff element (a beam's EA/L of 1e8 N/m) turns the rounding of q into force residuals of
+    // 1e-8 N, above tol however well q is solved: a correction below tol in length ends the iteration.
+    if (inf_norm(step.head(r)) <= s.tol * (1.0 + inf_norm(out.q))) {
+      out.q += step.head(r);
+      lam += step.segment(r, m);
+      u += step.tail(nu);
+      res = assemble(out.q, lam, u);
+      at_floor = std::isfinite(res);
+      ++out.iterations;
+      break;
+    }
     // Backtracking keeps Newton from leaving the basin on the first, largest steps.
     double alpha = 1.0, res_try = res;
     Vec q_try, l_try, u_try;
@@ -164,7 +177,7 @@ void newton_equilibrium(const Model& model, ModelData& d, const Eigen::Ref<const
   out.lambda = lam;
   out.u = u;
   out.residual = res;
-  out.converged = std::isfinite(res) && res <= s.tol;
+  out.converged = std::isfinite(res) && (res <= s.tol || at_floor);
   // A residual already within tol leaves Newton no step to find a singular (27): a configuration where
   // the inputs are not determined (an output that no input moves) must not pass as an equilibrium.
   if (out.converged) out.jacobian_lu.compute(jacobian());
@@ -325,7 +338,11 @@ ZeroDynamics zero_dynamics(const Model& model, ModelData& d, const Eigen::Ref<co
   BA << d.B.transpose(), -A;
   const Vec lu = least_squares(BA, -d.g);
   const double rest_res = inf_norm(BA * lu + d.g);
-  if (rest_res > rest_tol * (1.0 + inf_norm(d.g))) {
+  // The forces of a stiff element carry the rounding of q times its stiffness (1e-8 N on a beam of
+  // EA/L = 1e8 N/m): a residual at that floor is rest, whatever rest_tol asks.
+  evaluate(model, d, q, zr, zr, lu.head(m), t, kTangent);
+  const double floor = 16.0 * std::numeric_limits<double>::epsilon() * d.Kt.cwiseAbs().maxCoeff() * (1.0 + inf_norm(q));
+  if (rest_res > rest_tol * (1.0 + inf_norm(d.g)) + floor) {
     z.message = "q is not a rest configuration: no (lambda, u) balances g (residual " + sci(rest_res) + ")";
     return z;
   }

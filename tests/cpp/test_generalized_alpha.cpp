@@ -27,8 +27,8 @@ bool integrate(const Model& model, double rho_inf, double h, int n, StepState& s
   GeneralizedAlphaWorkspace ws(model);
   const GeneralizedAlpha p(rho_inf);
   const Vec u = Vec::Zero(model.n_inputs());
-  if (!start(model, ws, u, s) || !shift_start(model, ws, p, h, u, u, s)) return false;
   NewtonSettings opt;
+  if (!start(model, ws, u, s) || !shift_start(model, ws, p, h, u, u, opt, s, false).converged) return false;
   for (int k = 0; k < n; ++k) {
     if (!step(model, ws, p, h, u, opt, s, false).converged) return false;
     if (max_phi) {

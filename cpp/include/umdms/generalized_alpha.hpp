@@ -23,7 +23,14 @@ namespace umdms {
 struct GeneralizedAlpha {
   double rho_inf, alpha_m, alpha_f, gamma, beta;
   explicit GeneralizedAlpha(double rho_inf);  // throws std::invalid_argument outside [0, 1]
+  // Newmark's scheme as a special case: α_m = α_f = 0 (so a = v̇), the given γ and β.
+  static GeneralizedAlpha newmark(double gamma, double beta);
 };
+
+// The step of shift_start(): Newmark with γ = 1, β = ½, first order (a_{n+1} = v̇(t_{n+1}) + O(h²)).
+// With β = ½, q_{n+1} = q_n + h v_n + h²/2 a_{n+1} holds no a_n: the step's a does not depend on the
+// start's v̇0, and a stiff mode's a lands at its quasi-static value in that one step.
+inline const GeneralizedAlpha kStartStep = GeneralizedAlpha::newmark(1.0, 0.5);
 
 struct StepState {
   Vec q, v, vdot, a, lambda;  // r, r, r, r, m
@@ -39,7 +46,7 @@ struct GeneralizedAlphaWorkspace {
   Vec rhs, sol;                  // r + m
   Vec q_prev, v_prev, vdot_prev, a_prev;
   Vec zero_r;
-  StepState shifted;             // the Taylor state of shift_start()
+  StepState shifted;             // the state at t0 + δ of shift_start()
   Vec u_shifted;                 // s
 };
 
@@ -64,12 +71,17 @@ bool start(const Model& model, GeneralizedAlphaWorkspace& ws, const Eigen::Ref<c
 // a_n approximates v̇(t_n + δ), δ = (α_m − α_f) h, not v̇(t_n) (Arnold & Brüls 2007), so a = v̇0 is
 // O(h) off for ρ∞ < 1. Once per horizon that costs an O(h²) error; in multiple shooting every interval
 // starts afresh and the N errors add up to a first-order term in the inputs (at M = 5 the benchmark's
-// output error fell 3.1× and 2.7× instead of 4× per halving of h). Sets s.a = v̇ of the consistent start at the Taylor
-// state (t0 + δ, q0 + δ v0 + δ²/2 v̇0, v0 + δ v̇0) with u + δ u_rate: a0 = v̇(t0 + δ) + O(h²).
-// s.vdot and s.lambda stay those of t0. ws.shifted holds that state and ws.lu its start matrix (for
-// shift_start_sensitivity). δ = 0 (ρ∞ = 1) leaves s as it is. Returns false where start() would.
-bool shift_start(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
-                 const Eigen::Ref<const Vec>& u, const Eigen::Ref<const Vec>& u_rate, StepState& s);
+// output error fell 3.1× and 2.7× instead of 4× per halving of h). Sets s.a = v̇ at t0 + δ from one
+// implicit step kStartStep of length δ (< 0) with u + δ u_rate: a0 = v̇(t0 + δ) + O(h²). Implicit,
+// because an explicit Taylor state (q0 + δ v0 + δ²/2 v̇0) strains a stiff element by δ²/2 times the
+// spread of the nodal accelerations, and its forces, O((ω δ)²) too large, wreck a0 wherever ω δ > 1
+// (docs/theory.md §2.4); the implicit step keeps stiff modes at their quasi-static values. s.vdot and s.lambda stay
+// those of t0; ws.shifted holds the state at t0 + δ and, with `tangent_at_solution`, ws.S and ws.data
+// its converged step (for shift_start_sensitivity). δ = 0 (ρ∞ = 1) leaves s as it is. Returns false if
+// the step's Newton iteration fails.
+StepReport shift_start(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
+                       const Eigen::Ref<const Vec>& u, const Eigen::Ref<const Vec>& u_rate,
+                       const NewtonSettings& newton, StepState& s, bool tangent_at_solution);
 
 // One step t → t + h with u(t + h) = u_next, in place. With `tangent_at_solution`, on success
 // ws.S.topLeftCorner(r, r) holds the dynamic block (1−α_m)/(1−α_f) M + γh C_t + βh² K_t and ws.data

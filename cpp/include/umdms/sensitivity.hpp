@@ -24,7 +24,7 @@ struct Sensitivity {
   Mat dq, dv, dvdot, da;  // r × np: derivatives of the state at the current step
   // scratch, sized once
   Mat hist, dvdot0, dv0;  // r × np
-  Mat shift_coupling;     // (r + m) × r, how dv̇0 enters the derivative of shift_start()
+  Mat dvdot_start;        // r × np: dv̇ at t0, kept across the derivative of shift_start()
   Mat rhs, sol;           // (r + m) × np, the start system
   Mat dBvdot_dq;          // m × r: ∂(Bv̇)/∂q, then G = ∂(Bv̇)/∂q + ∂H/∂q
   Eigen::HouseholderQR<Mat> qr;  // of Bᵀ (r × m)
@@ -42,10 +42,10 @@ struct Sensitivity {
 // Returns false if the result is not finite.
 bool start_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const StepState& s, Sensitivity& ds);
 
-// Derivative of shift_start(): call start_sensitivity() before shift_start() (which refactorizes ws.lu;
-// this function assumes start_sensitivity's identity seeds), then this right after shift_start().
-// Writes da = dv̇ at the Taylor state, seeded with dq + δ dv + δ²/2 dv̇ and dv + δ dv̇. w1_rate = dw1/dt of the input weights (1/(M h)
-// on a shooting interval): u(t0 + δ) = (1 − δ w1_rate) uᵏ + δ w1_rate uᵏ⁺¹.
+// Derivative of shift_start(..., tangent_at_solution = true): call start_sensitivity() before
+// shift_start(), then this right after it. Differentiates the step kStartStep to t0 + δ (a step of the
+// scheme, step_sensitivity) and writes da = its dv̇; dq, dv, dvdot stay those of t0. w1_rate =
+// dw1/dt of the input weights (1/(M h) on a shooting interval): u(t0 + δ) = (1 − δ w1_rate) uᵏ + δ w1_rate uᵏ⁺¹.
 bool shift_start_sensitivity(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
                              double w1_rate, Sensitivity& ds);
 
