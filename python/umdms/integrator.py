@@ -107,15 +107,100 @@ def _check_trajectory_memory(model: Model, steps: int, name: str) -> None:
                          f"this machine's {limit / 1e9:.3g} GB")
 
 
-def check_constraint_rank(model: Model, q: np.ndarray, name: str = "q0") -> None:
-    """Redundant constraints make the index-3 iteration matrix singular: say so before integrating."""
-    if model.n_constraints == 0:
+def check_constraint_rank(model: Model, q: Any, name: str = "q0", *, y_d: Any = None) -> None:
+    """ValueError naming ``name`` where the constraint rows are dependent at q (rank B(q) < m).
+
+    Dependent rows leave the multipliers λ undetermined: the index-3 iteration matrix [M Bᵀ; B 0], the
+    statics' matrix (27) and the KKT systems of DMS, DT and stable inversion are singular there. They
+    come from redundant constraints (a hinge that repeats what rigid offsets already impose, the third
+    crank of a double parallelogram) or from a loop at a singular configuration. The message gives the
+    rank deficiency and names the rows: each row that lies in the span of the rows before it (in the
+    order of the builder's calls, ``model.constraint_names``), i.e. the later of the constraints that
+    repeat each other, and all rows that take part in the dependencies (the left null space of B).
+
+    ``y_d`` (n_y,): q is then a guess, and the check is at the configuration with the outputs at y_d
+    that the kinematics (which needs no independent rows) finds from it; where it finds none, no check
+    (the caller's own solve says why).
+    """
+    m = model.n_constraints
+    if m == 0:
         return
+    q = as_vector(q, model.nq, name)
+    if y_d is not None:
+        kin = _core.solve_kinematics(model.core, as_vector(y_d, model.n_outputs, "y_d"), q)
+        if not kin.converged:
+            return
+        q = kin.q
     B = model.evaluate(q, what=("B",)).B
-    rank = int(np.linalg.matrix_rank(B))
-    if rank < model.n_constraints:
-        raise ValueError(f"{name}: the constraints are redundant there (rank B = {rank} < m = {model.n_constraints}); "
-                         "remove the duplicated rows (e.g. a hinge that repeats a fixed coordinate)")
+    U, sigma, _ = np.linalg.svd(B)
+    tol = (sigma[0] if sigma.size else 0.0) * max(B.shape) * np.finfo(float).eps  # numpy's matrix_rank
+    rank = int(np.sum(sigma > tol))
+    if rank == m:
+        return
+    names = [f"{model.constraint_names[i]!r} (row {i})" for i in range(m)]
+    dependent = _rows_repeating_earlier(B, m - rank)
+    involved = np.flatnonzero(np.max(np.abs(U[:, rank:]), axis=1) > 1e-8)
+    shown = [names[i] for i in involved[:8]] + ([f"... ({involved.size} rows in all)"] if involved.size > 8 else [])
+    raise ValueError(
+        f"{name}: the constraints are redundant there (rank B = {rank} < m = {m}: {count(m - rank, 'dependent row')}): "
+        f"{', '.join(names[i] for i in dependent)} {'lies' if len(dependent) == 1 else 'lie'} in the span of the rows "
+        f"before; the dependent set: {', '.join(shown)}. Remove the constraint that repeats the others (a hinge "
+        "that repeats rigid offsets or a fixed coordinate, the extra bar of an overconstrained loop), or keep the "
+        "motion away from the singular configuration where a loop's rows become dependent (docs/closed_loops.md §4)")
+
+
+def check_equilibrium_path(model: Model, t: np.ndarray, q: np.ndarray, lam: np.ndarray,
+                           name: str = "trajectory") -> None:
+    """ValueError naming ``name`` where the equilibrium (rigid) motion q (K, r), λ (K, m) at the times
+    t (K,) passes a singular configuration between two nodes: the determinant of matrix (27)
+    [K_t Bᵀ −A; B 0 0; D 0 0] changes sign there. Along a continuous motion that is possible only
+    through a zero: a configuration where the inputs cannot hold the outputs (aligned distal links of a
+    parallel mechanism, a stretched chain at the workspace boundary). The nodes themselves are regular
+    (the statics checked them), so without this check a path that crosses one between nodes would give
+    inputs that depend on the grid instead of an error."""
+    r, m, s = model.nq, model.n_constraints, model.n_inputs
+    n = r + m + s
+    A = model.A
+    sign = np.zeros(len(t))
+    S = np.zeros((n, n))
+    for k in range(len(t)):
+        ev = model.evaluate(q[k], lam=lam[k], t=float(t[k]), what=("Kt", "B", "D"))
+        S[:r, :r], S[:r, r:r + m], S[:r, r + m:] = ev.Kt, ev.B.T, -A
+        S[r:r + m, :r], S[r + m:, :r] = ev.B, ev.D
+        sign[k] = np.linalg.slogdet(S)[0]
+    flips = np.flatnonzero(sign[1:] * sign[:-1] <= 0)
+    if flips.size:
+        k = int(flips[0])
+        raise ValueError(f"{name}: the equilibrium motion passes a singular configuration between t = {t[k]:g} and "
+                         f"t = {t[k + 1]:g} (the determinant of matrix (27) [K_t B^T -A; B 0 0; D 0 0] changes sign "
+                         "there): the inputs cannot hold the outputs at that configuration (aligned links of a closed "
+                         "loop, a stretched chain), and the inverse dynamics generically has no bounded inputs "
+                         "through it; keep the path away from it (docs/closed_loops.md §4)")
+
+
+def _rows_repeating_earlier(B: np.ndarray, deficiency: int) -> list[int]:
+    """Rows of B (m, r) in the span of the rows before them (Gram–Schmidt in row order, twice for
+    accuracy): ``deficiency`` of them. Where rounding blurs the count, the last ``deficiency`` pivots of
+    a column-pivoted QR of Bᵀ instead (the rows the others span best)."""
+    scale = max(float(np.max(np.linalg.norm(B, axis=1))), np.finfo(float).tiny)
+    basis: list[np.ndarray] = []
+    dependent = []
+    for i, row in enumerate(B):
+        res = row.copy()
+        for _ in range(2):
+            for e in basis:
+                res -= (e @ res) * e
+        norm = float(np.linalg.norm(res))
+        if norm <= 1e-9 * scale:
+            dependent.append(i)
+        else:
+            basis.append(res / norm)
+    if len(dependent) == deficiency:
+        return dependent
+    from scipy.linalg import qr  # here: `import umdms` loads no scipy
+
+    _, _, pivots = qr(B.T, mode="economic", pivoting=True)
+    return sorted(int(i) for i in pivots[B.shape[0] - deficiency:])
 
 
 def _check_consistent(model: Model, q0: np.ndarray, v0: np.ndarray, tol: float) -> None:
@@ -138,6 +223,7 @@ def project_state(model: Model, q: Any, v: Any, *, tol: float = 1e-12, max_iter:
     newton = _core.NewtonSettings(tol=_positive(tol, "tol"), max_iter=newton_iterations(max_iter, "max_iter"))
     qq, vv, ok, msg = _core.project_state(model.core, as_vector(q, model.nq, "q"), as_vector(v, model.nq, "v"), newton)
     if not ok:
+        check_constraint_rank(model, q, "q")  # dependent rows: named
         raise ValueError(f"q: {msg}")
     return qq, vv
 

@@ -10,7 +10,7 @@ import numpy as np
 
 from . import _core
 from ._checks import available_cores, finite_number, flag, newton_iterations, thread_count
-from .integrator import check_constraint_rank
+from .integrator import check_constraint_rank, check_equilibrium_path
 from .nlp import (DEFAULT_IPOPT_OPTIONS, NLP_SOLVERS, check_size, check_solver_args, nlp_solution,  # noqa: F401
                   resolve_nlp_solver, run_nlp, shooting_memory)
 from .problem import InverseDynamicsProblem
@@ -40,7 +40,11 @@ def rigid_motion(problem: InverseDynamicsProblem, t: np.ndarray) -> RigidMotion:
         raise ValueError(f"trajectory: y_d or its rate is NaN or inf at t = {t[np.argmax(bad)]:g}")
     res = _core.rigid_motion(problem.model.core, t, Y, Yd, problem.model.q_ref)  # the statics' Newton stop
     if not res.ok:
+        k = max(res.failed_index, 0)  # dependent rows where it failed: named
+        check_constraint_rank(problem.model, res.q[k - 1] if k else problem.model.q_ref,
+                              "problem.model" if k == 0 else f"trajectory at t = {t[k]:g}", y_d=Y[k])
         raise ValueError(f"trajectory: no equilibrium configuration {res.message}")
+    check_equilibrium_path(problem.model, t, res.q, res.lam)  # no singular configuration between the nodes
     return RigidMotion(t, res.q, res.v, res.u, res.lam)
 
 

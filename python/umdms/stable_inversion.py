@@ -80,6 +80,7 @@ def solve_stable_inversion(problem: InverseDynamicsProblem, N: int = 240, rho_in
     """
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")
+    check_constraint_rank(problem.model, problem.model.q_ref, "problem.model", y_d=problem.trajectory(problem.t0))
     N, _ = check_size(problem.model, N, 1, "stable inversion", width=dt_node_width(problem.model))  # DT's NLP
     rho, tol, max_iter, _ = check_solver_args(rho_inf, tol, max_iter, "rigid", None)
     progress = flag(progress, "progress")

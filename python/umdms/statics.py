@@ -8,6 +8,7 @@ import numpy as np
 
 from . import _core
 from ._checks import as_vector, check_model, count, finite_number, flag, positive_int
+from .integrator import check_constraint_rank
 from .model import Model
 
 __all__ = ["solve_kinematics", "static_equilibrium", "equilibrium_rate", "Equilibrium", "ZeroDynamics",
@@ -66,6 +67,7 @@ def static_equilibrium(model: Model, y_d: Any, t: float = 0.0, q_guess: Any = No
     newton = _core.NewtonSettings(tol=_tol(tol), max_iter=positive_int(max_iter, "max_iter"))
     res = _core.solve_static_equilibrium(model.core, y_d, finite_number(t, "t"), q0, newton)
     if not res.converged:
+        check_constraint_rank(model, res.q, "model")  # dependent rows: named
         raise ValueError(f"no static equilibrium at y_d = {y_d.tolist()}: {res.message}")
     return Equilibrium(res.q, res.lam, res.u, res.iterations, res.residual)
 
@@ -124,6 +126,7 @@ def zero_dynamics(model: Model, q: Any = None, t: float = 0.0, *, find_rest: boo
     q = model.q_ref if q is None else as_vector(q, model.nq, "q")
     t = finite_number(t, "t")
     find_rest = flag(find_rest, "find_rest")
+    check_constraint_rank(model, q, "q")  # λ (and so K_t) is not determined by dependent rows
     z = _core.zero_dynamics(model.core, q, t, 1e-8)
     if not z.ok and z.message.startswith(_NOT_AT_REST):
         hint = "pass a rest configuration, e.g. umdms.static_equilibrium(model, y_d, t).q for the outputs y_d"

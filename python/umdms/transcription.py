@@ -68,6 +68,7 @@ def solve_dt(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")
     model = problem.model  # DT's node: q, v, a, λ, u (an upper estimate of its width and memory)
+    check_constraint_rank(model, model.q_ref, "problem.model", y_d=problem.trajectory(problem.t0))
     N, _ = check_size(model, N, 1, "DT", width=dt_node_width(model))
     rho, tol, max_iter, options = check_solver_args(rho_inf, tol, max_iter, initial_guess, ipopt_options,
                                                     line_search, nlp_solver)
