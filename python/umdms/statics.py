@@ -29,6 +29,7 @@ def solve_kinematics(model: Model, y_d: Any, q_guess: Any = None, *, tol: float 
     Damped least-squares Newton: where outputs and constraints leave freedom (an underactuated
     system), the least-norm steps keep the unconstrained motion close to the guess.
     Raises ValueError when the target is out of reach (the iteration stalls with a residual).
+    Dependent constraint rows (redundant constraints) are accepted: positions need no multipliers.
     """
     check_model(model)
     y_d = as_vector(y_d, model.n_outputs, "y_d")
