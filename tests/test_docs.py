@@ -105,10 +105,19 @@ def check_the_benchmark_and_its_variants(scope: dict, tmp: Path) -> None:
     assert np.all(np.abs(soft_poles) < 0.9 * np.abs(stiff_poles))  # a softer joint: slower zero dynamics
 
 
+def check_the_five_bar(scope: dict, tmp: Path) -> None:
+    dms, si, poles = scope["dms"], scope["si"], scope["poles"]
+    assert np.all(poles.real < 0)  # minimum phase, as the page says
+    assert dms.success and si.success and dms.output_error()["nodes_max"] < 1e-8
+    assert np.allclose(np.abs(dms.u).max(axis=0), np.abs(si.u).max(axis=0), rtol=1e-2)
+    assert scope["phi"] < 1e-9 and scope["track"] < 1e-4
+
+
 CHECKS: dict[tuple[str, str], Callable[[dict, Path], None]] = {
     ("README.md", "Solving your own task"): check_solving_your_own_task,
     ("README.md", "Building a model"): check_building_a_model,
     ("README.md", "The benchmark and its variants"): check_the_benchmark_and_its_variants,
+    ("closed_loops.md", "§2 The five-bar parallel manipulator"): check_the_five_bar,
 }
 
 
@@ -116,7 +125,7 @@ def test_every_python_block_has_its_checks():
     """A new block in a new section must come with assertions on its results."""
     groups = python_groups()
     assert set(groups) == set(CHECKS), f"python blocks without checks: {set(groups) - set(CHECKS)}"
-    assert [len(groups[key]) for key in CHECKS] == [1, 3, 1]
+    assert [len(groups[key]) for key in CHECKS] == [1, 3, 1, 1]
 
 
 SLOW = {("README.md", "Solving your own task")}  # the benchmark's full solve and its plots: the slow block
