@@ -163,10 +163,14 @@ def check_equilibrium_path(model: Model, t: np.ndarray, q: np.ndarray, lam: np.n
     A = model.A
     sign = np.zeros(len(t))
     S = np.zeros((n, n))
+    S[:r, r + m:] = -A
+    data, zero = model.new_data(), np.zeros(r)
+    request = _core.TANGENT | _core.CONSTRAINTS | _core.OUTPUTS
     for k in range(len(t)):
-        ev = model.evaluate(q[k], lam=lam[k], t=float(t[k]), what=("Kt", "B", "D"))
-        S[:r, :r], S[:r, r:r + m], S[:r, r + m:] = ev.Kt, ev.B.T, -A
-        S[r:r + m, :r], S[r + m:, :r] = ev.B, ev.D
+        _core.evaluate(model.core, data, np.ascontiguousarray(q[k]), zero, zero, np.ascontiguousarray(lam[k]),
+                       float(t[k]), request)
+        B = data.B
+        S[:r, :r], S[:r, r:r + m], S[r:r + m, :r], S[r + m:, :r] = data.Kt, B.T, B, data.D
         sign[k] = np.linalg.slogdet(S)[0]
     flips = np.flatnonzero(sign[1:] * sign[:-1] <= 0)
     if flips.size:
