@@ -120,3 +120,108 @@ def test_rigid_motion_of_a_straight_mesh_is_stress_free(alpha):
     U1 = _core.beam_strain_energy(model.core, [0, 1, 2], q1[None, :])[0]
     U2 = _core.beam_strain_energy(model.core, [0, 1, 2], rigidly_moved(q1, alpha, np.array([-0.4, 2.0]))[None, :])[0]
     assert U2[0] == pytest.approx(U1[0], rel=1e-12)
+
+
+# ---------------------------------------------------------------- 2. small tip load
+SLENDER = umdms.rectangular_section(E=1.0, G=0.4, density=1.0, width=1.0, thickness=1e-3)  # L/t = 1000
+STOCKY = umdms.rectangular_section(E=1.0, G=0.4, density=1.0, width=1.0, thickness=0.5)   # L/t = 2
+
+
+@pytest.mark.parametrize("section", [SLENDER, STOCKY], ids=["slender", "stocky"])
+def test_small_tip_load_gives_timoshenko_deflection_with_the_element_error_in_closed_form(section):
+    """Tip load P on a cantilever of n elements: w_n = PL³/(3EI)·(1 − 1/(4n²)) + PL/(κGA).
+
+    Why exactly this: with one-point integration each element carries the exact shear force P and
+    the exact midpoint moment P(L − s_mid), so its curvature is exact at the midpoint, the nodal
+    rotations (midpoint-rule integrals of a linear moment) are exact, and the deflection is their
+    trapezoidal integral plus h·P/(κGA): the trapezoidal error of the quadratic θ(s) is −PLh²/(12EI).
+    The bending part is the same fraction of PL³/(3EI) for the slender and the stocky beam: no shear
+    locking. The load (PL²/EI = 1e-4) keeps the geometric nonlinearity at (PL²/EI)² = 1e-8 relative.
+    """
+    L, EI, GA = 1.0, section["EI"], section["GA"]
+    P = 1e-4 * EI / L**2
+    w_timoshenko = P * L**3 / (3 * EI) + P * L / GA
+    errors = []
+    for n in (1, 2, 4, 8):
+        model, tip = cantilever(n, L=L, **section)
+        f = np.zeros(model.nq)
+        f[model.index(tip, "y")] = P
+        w = static_solve(model, model.q_ref, [f])[model.index(tip, "y")]
+        w_n = P * L**3 / (3 * EI) * (1 - 1 / (4 * n * n)) + P * L / GA
+        assert abs(w - w_n) <= 1e-8 * w_timoshenko
+        errors.append((w_timoshenko - w) / w_timoshenko)
+    errors = np.array(errors)
+    bending_fraction = P * L**3 / (3 * EI) / w_timoshenko
+    # the error is O(1/n²): (1/4)(bending fraction)/n², a factor 4 per doubling
+    np.testing.assert_allclose(errors * np.array([1, 4, 16, 64]), 0.25 * bending_fraction, rtol=1e-6)
+    if section is STOCKY:
+        assert P * L / GA / w_timoshenko > 0.15  # shear is a sixth of the deflection here
+
+
+# ---------------------------------------------------------------- 3. elastica
+def elastica(load: float) -> tuple[float, float]:
+    """Tip deflection v/L and shortening u/L of the inextensible, shear-rigid cantilever under a dead
+    vertical tip load, PL²/EI = load: θ'' = −load·cos θ, θ(0) = 0, θ'(1) = 0, by shooting."""
+    def rhs(s, z):
+        return [z[1], -load * np.cos(z[0]), np.cos(z[0]), np.sin(z[0])]
+
+    def end(k):
+        return scipy.integrate.solve_ivp(rhs, (0.0, 1.0), [0.0, k, 0.0, 0.0], rtol=1e-12, atol=1e-14).y[:, -1]
+
+    k = scipy.optimize.brentq(lambda k: end(k)[1], 0.0, 2.0 * load + 1.0, xtol=1e-14)
+    z = end(k)
+    return float(z[3]), float(1.0 - z[2])
+
+
+@pytest.mark.parametrize("load, v_bd, u_bd", [(1.0, 0.3017, 0.0564), (3.0, 0.6033, 0.2544)])
+def test_large_deflection_converges_to_the_elastica_of_bisshopp_and_drucker(load, v_bd, u_bd):
+    """Errors (ours − elastica) fall by 4 per mesh doubling (O(h²)), and Richardson's extrapolation
+    from n = 8, 16 is within the O(h⁴) remainder of the exact elastica (whose 4 digits are
+    Bisshopp and Drucker's table). EA = GA = 1e7 EI/L² makes the stretch and shear 1e-7 of it."""
+    v_ref, u_ref = elastica(load)
+    assert abs(v_ref - v_bd) <= 5e-5 and abs(u_ref - u_bd) <= 5e-5
+    ns = (4, 8, 16)
+    ev, eu = [], []
+    for n in ns:
+        model, tip = cantilever(n, EA=1e7, GA=1e7, EI=1.0)
+        f = np.zeros(model.nq)
+        f[model.index(tip, "y")] = 1.0
+        q = static_solve(model, model.q_ref, [s * load * f for s in np.linspace(0.0, 1.0, 6)[1:]])
+        ev.append(q[model.index(tip, "y")] - v_ref)
+        eu.append(1.0 - q[model.index(tip, "x")] - u_ref)
+    for e in (np.array(ev), np.array(eu)):
+        ratios = e[:-1] / e[1:]
+        assert np.all((ratios > 3.7) & (ratios < 4.3)), ratios
+        richardson = (4 * e[2] - e[1]) / 3
+        assert abs(richardson) <= 0.05 * abs(e[2])
+    assert abs(ev[2]) < 3e-4 and abs(eu[2]) < 4e-4  # n = 16: within 0.1 % of L
+
+
+# ---------------------------------------------------------------- 4. end moment
+@pytest.mark.parametrize("n", [2, 3, 8, 16])
+def test_end_moment_rolls_the_beam_into_a_closed_circle(n):
+    """M = 2πEI/L. The discrete solution has N = Q = 0 (no tip force), so ε = γ = 0 and every element
+    carries κ = M/EI exactly: the element is exact for the curvature, the chords of length h turn by
+    2π/n each and close the polygon exactly (n ≥ 2), whatever EA and GA. The nodes lie on a circle of
+    radius h/(2 sin(π/n)) instead of L/(2π): O(1/n²) off the exact arc."""
+    L, EI = 1.0, 1.0
+    model, tip = cantilever(n, L=L, EA=1e3, GA=1e3, EI=EI)
+    ix, iy, it = tip_indices(model, tip)
+    f = np.zeros(model.nq)
+    f[it] = 2 * np.pi * EI / L
+    q = static_solve(model, model.q_ref, [s * f for s in np.linspace(0.0, 1.0, 9)[1:]])
+    assert np.hypot(q[ix], q[iy]) <= 1e-12 * L
+    assert q[it] == pytest.approx(2 * np.pi, abs=1e-12)
+    U = _core.beam_strain_energy(model.core, list(range(n)), q[None, :])[0][0]
+    assert U == pytest.approx(0.5 * (2 * np.pi) ** 2 * EI / L, rel=1e-12)
+    P = np.vstack([[0.0, 0.0], q.reshape(-1, 3)[:, :2]])
+    R = L / (2 * np.pi)
+    s = np.linspace(0.0, L, n + 1)
+    err = np.hypot(P[:, 0] - R * np.sin(s / R), P[:, 1] - R * (1 - np.cos(s / R))).max()
+    centre = P[:-1].mean(axis=0)
+    np.testing.assert_allclose(np.hypot(*(P - centre).T), L / n / (2 * np.sin(np.pi / n)), rtol=1e-10)
+    # the node farthest off the exact arc is the one opposite the root: the polygon's diameter
+    # h/sin(π/n) exceeds 2R by (π²/6)·2R/n² to leading order
+    assert err <= 1.1 * (np.pi**2 / 6) * (2 * R) / n**2 * (1 + 2 / n**2)
+    if n >= 8:
+        assert err >= 0.5 * (np.pi**2 / 6) * (2 * R) / n**2  # and really O(1/n²), not better
