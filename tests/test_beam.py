@@ -225,3 +225,126 @@ def test_end_moment_rolls_the_beam_into_a_closed_circle(n):
     assert err <= 1.1 * (np.pi**2 / 6) * (2 * R) / n**2 * (1 + 2 / n**2)
     if n >= 8:
         assert err >= 0.5 * (np.pi**2 / 6) * (2 * R) / n**2  # and really O(1/n²), not better
+
+
+# ---------------------------------------------------------------- 5. natural frequencies
+def test_clamped_free_frequencies_converge_to_euler_bernoulli():
+    """ω_k = (β_k L)² √(EI/(ρA L⁴)), βL = 1.8751, 4.6941, 7.8548, for L/t = 1000 (Timoshenko's shear
+    and rotary-inertia corrections ~ (βL)²(r/L)²(1 + E/κG) ≤ 2e-5). The consistent mass makes the
+    errors positive; they fall by 4 per doubling, and Richardson's value from n = 16, 32 is exact
+    to the O(h⁴) remainder."""
+    beta_L = np.array([1.8751040687, 4.6940911330, 7.8547574382])
+    w_eb = beta_L**2 * np.sqrt(SLENDER["EI"] / SLENDER["rhoA"])
+    errors = np.array([frequencies(cantilever(n, **SLENDER)[0], 3) / w_eb - 1.0 for n in (8, 16, 32)])
+    assert np.all(errors > 0.0)
+    ratios = errors[:-1] / errors[1:]
+    assert np.all((ratios > 3.7) & (ratios < 4.3)), ratios
+    richardson = (4 * errors[2] - errors[1]) / 3
+    assert np.all(np.abs(richardson) <= 0.05 * errors[2] + 2e-5), richardson
+    assert errors[2, 0] < 2e-4 and errors[2, 2] < 1e-2  # n = 32
+
+
+# ---------------------------------------------------------------- 6. flexible pendulum
+def pendulum(n: int = 4):
+    """Hinged at the origin (x, y grounded, θ free), horizontal and straight at rest, under gravity.
+    Pendulum ~4 rad/s, first bending mode 15 rad/s, axial and shear-rotation modes 500–4700 rad/s."""
+    b = umdms.ModelBuilder("pendulum")
+    b.add_node("root", x=fixed(0.0), y=fixed(0.0), theta=0.0)
+    nodes = b.mesh_beam("root", length=1.0, elements=n, EA=1e5, GA=1e5, EI=1.0, rhoA=1.0, rhoI=1e-2, prefix="n")
+    b.set_gravity((0.0, -9.81))
+    return b.build(), nodes
+
+
+def total_energy(model, n_beams: int, res) -> tuple[np.ndarray, np.ndarray]:
+    """(E, T) along a simulation: E = ½vᵀMv + U + V with V = −f_gᵀ(q − q_ref), f_g the constant
+    gravity load, read off g at the stress-free q_ref (where U = 0 and ∂U/∂q = 0)."""
+    M = model.evaluate(model.q_ref, what="M").M  # constant for beams
+    f_g = -model.evaluate(model.q_ref, what="g").g
+    U = _core.beam_strain_energy(model.core, list(range(n_beams)), res.q)[0]
+    T = 0.5 * np.einsum("ki,ij,kj->k", res.v, M, res.v)
+    return T + U - (res.q - model.q_ref) @ f_g, T
+
+
+def test_flexible_pendulum_conserves_energy_with_rho_inf_one():
+    """ρ∞ = 1 (trapezoidal rule) is energy-conserving for linear systems; here the energy error is
+    that of a second-order scheme on a nonlinear one: bounded, O(h²), no drift over two swings."""
+    model, _ = pendulum()
+    dev = []
+    for h in (0.01, 0.005):
+        res = umdms.simulate(model, model.q_ref, np.zeros(model.nq), 0.0, 4.0, h, rho_inf=1.0)
+        E, T = total_energy(model, 4, res)
+        dev.append(np.abs(E - E[0]).max() / T.max())
+        assert abs(E[-1] - E[0]) <= dev[-1]
+    assert 3.5 < dev[0] / dev[1] < 4.5, dev
+    assert dev[1] < 5e-4
+
+
+def test_flexible_pendulum_with_rho_inf_below_one_damps_only_the_high_frequencies():
+    """ρ∞ = 0.8 (the benchmark's), h = 5 ms: an axial zig-zag stretch, stored as strain energy in the
+    axial and shear-rotation modes (ωh ≈ 2.5–24), is gone within 0.5 s, while the pendulum and bending motion (ωh ≤ 0.08) swings
+    as with ρ∞ = 1: its energy error stays that of the conservative scheme."""
+    model, nodes = pendulum()
+    h, t_end = 0.005, 4.0
+    q_stretched = model.q_ref.copy()
+    for i, name in enumerate(nodes[1:]):
+        q_stretched[model.index(name, "x")] += 1e-3 * (-1) ** i
+    runs = {}
+    for key, rho, q0 in (("conservative", 1.0, model.q_ref), ("plain", 0.8, model.q_ref),
+                         ("stretched", 0.8, q_stretched)):
+        res = umdms.simulate(model, q0, np.zeros(model.nq), 0.0, t_end, h, rho_inf=rho)
+        E, T = total_energy(model, 4, res)
+        runs[key] = (E, T, res.q[:, model.index("root", "theta")])
+    E1, T1, th1 = runs["conservative"]
+    E0, T0, th0 = runs["plain"]
+    Es, _, ths = runs["stretched"]
+    E_hf = Es[0] - E0[0]
+    assert E_hf > 0.3 * T0.max()  # a perturbation of the size of the swing
+    late = slice(int(0.5 / h), None)
+    assert np.abs(Es[late] - E0[late]).max() <= 0.01 * E_hf
+    assert np.abs(E0).max() <= 1.5 * np.abs(E1).max()
+    half = slice(len(th0) // 2, None)
+    for th in (th0, ths):
+        assert th[half].min() == pytest.approx(th1[half].min(), abs=2e-3)
+
+
+# ---------------------------------------------------------------- 7. the benchmark's strip
+def euler_bernoulli_cantilever(EI: float, rhoA: float, L: float, tip_mass: float, k: int) -> np.ndarray:
+    """The k lowest ω of the continuous clamped-free Euler–Bernoulli beam with a tip point mass:
+    1 + cos x cosh x + (m/(ρA L)) x (cos x sinh x − sin x cosh x) = 0, x = βL."""
+    r = tip_mass / (rhoA * L)
+
+    def f(x):
+        return 1 + np.cos(x) * np.cosh(x) + r * x * (np.cos(x) * np.sinh(x) - np.sin(x) * np.cosh(x))
+
+    xs = np.linspace(0.1, 3.5 * k + 2.0, 400 * k)
+    v = f(xs)
+    roots = [scipy.optimize.brentq(f, xs[i], xs[i + 1], xtol=1e-14) for i in np.flatnonzero(v[:-1] * v[1:] < 0)]
+    return np.array(roots[:k]) ** 2 * np.sqrt(EI / (rhoA * L**4))
+
+
+STRIP = umdms.rectangular_section(E=70e9, G=26e9, density=2700.0, width=0.05, thickness=0.004)  # ../shared/benchmark
+
+
+@pytest.mark.parametrize("payload, stated, digits", [(0.5, (28.19, 374.0), (0.005, 0.5)), (0.0, (82.7,), (0.05,))],
+                         ids=["payload", "bare"])
+def test_benchmark_strip_frequencies(payload, stated, digits):
+    """The strip of flexible_cart_arms (L = 0.5 m, clamped at a fixed base): the continuous EB values
+    are the file's (28.19 and 374 with the 0.5 kg payload, 82.7 without); ours at n = 2…16 converge
+    to them at O(h²) (ratio ≈ 4 per doubling from n = 4), and Richardson's value from n = 8, 16 lies
+    within Timoshenko's correction (βL)²(r/L)²(1 + E/κG) plus the O(h⁴) remainder."""
+    L, k = 0.5, len(stated)
+    w_eb = euler_bernoulli_cantilever(STRIP["EI"], STRIP["rhoA"], L, payload, k)
+    assert np.all(np.abs(w_eb - stated) <= digits), w_eb  # to the rounding of the stated digits
+    ns = (2, 4, 8, 16)
+    w = np.array([frequencies(cantilever(n, L=L, **STRIP, tip_mass=payload)[0], k) for n in ns])
+    err = w / w_eb - 1.0
+    assert np.all(err > 0.0) and np.all(np.diff(err, axis=0) < 0.0)
+    ratios = err[1:-1] / err[2:]  # 4→8 and 8→16
+    assert np.all((ratios > 3.5) & (ratios < 4.6)), ratios
+    rich = (4 * w[3] - w[2]) / 3, (4 * w[2] - w[1]) / 3
+    beta_L2 = w_eb / np.sqrt(STRIP["EI"] / (STRIP["rhoA"] * L**4))
+    r2 = STRIP["EI"] / STRIP["EA"]  # (radius of gyration)²
+    timoshenko = beta_L2 * r2 / L**2 * (1 + STRIP["EA"] / STRIP["GA"])
+    assert np.all(np.abs(rich[0] / w_eb - 1.0) <= timoshenko + np.abs(rich[0] - rich[1]) / w_eb)
+    if payload > 0.0:
+        assert abs(w[2, 0] / 28.19 - 1.0) < 2.5e-3  # n = 8, the benchmark's default mesh
