@@ -28,6 +28,7 @@ GeneralizedAlphaWorkspace::GeneralizedAlphaWorkspace(const Model& model)
       v_prev(Vec::Zero(model.nq())),
       vdot_prev(Vec::Zero(model.nq())),
       a_prev(Vec::Zero(model.nq())),
+      lambda_prev(Vec::Zero(model.n_constraints())),
       zero_r(Vec::Zero(model.nq())),
       u_shifted(Vec::Zero(model.n_inputs())) {
   shifted.q = shifted.v = shifted.vdot = shifted.a = zero_r;
@@ -104,26 +105,19 @@ StepReport shift_start(const Model& model, GeneralizedAlphaWorkspace& ws, const 
   return rep;
 }
 
-StepReport step(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
-                const Eigen::Ref<const Vec>& u_next, const NewtonSettings& opt, StepState& s,
-                bool tangent_at_solution) {
+namespace {
+
+// Newton on the step equations from s.q, s.lambda (the predictor); the previous state is in ws.*_prev.
+// Adds its iterations to rep; rep.converged stays false where it fails.
+void newton(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
+            const Eigen::Ref<const Vec>& u_next, const NewtonSettings& opt, StepState& s, bool tangent_at_solution,
+            StepReport& rep) {
   const Index r = model.nq(), m = model.n_constraints();
   ModelData& d = ws.data;
-  ws.q_prev = s.q;
-  ws.v_prev = s.v;
-  ws.vdot_prev = s.vdot;
-  ws.a_prev = s.a;
-  s.t += h;
-
   const double bh2 = p.beta * h * h;
   const double c_m = (1.0 - p.alpha_m) / (1.0 - p.alpha_f);  // βh² β′
   const double c_c = p.gamma * h;                             // βh² γ′
-  // Predictor: unchanged true acceleration.
-  s.a = (ws.vdot_prev - p.alpha_m * ws.a_prev) / (1.0 - p.alpha_m);
-  s.q = ws.q_prev + h * ws.v_prev + (h * h * (0.5 - p.beta)) * ws.a_prev + bh2 * s.a;
-
-  StepReport rep;
-  for (rep.iterations = 0;; ++rep.iterations) {
+  for (int it = 0;; ++it, ++rep.iterations) {
     // v, v̇, a from q exactly (no accumulated increments).
     s.a = (s.q - ws.q_prev - h * ws.v_prev - (h * h * (0.5 - p.beta)) * ws.a_prev) / bh2;
     s.v = ws.v_prev + (h * (1.0 - p.gamma)) * ws.a_prev + (h * p.gamma) * s.a;
@@ -139,14 +133,14 @@ StepReport step(const Model& model, GeneralizedAlphaWorkspace& ws, const General
     const double sscale = std::max(
         (c_m * d.M.diagonal() + c_c * d.Ct.diagonal() + bh2 * d.Kt.diagonal()).cwiseAbs().maxCoeff(), 1e-300);
     rep.residual = std::max(inf_norm(ws.rhs.head(r)) / sscale, inf_norm(ws.rhs.tail(m)));
-    if (!std::isfinite(rep.residual)) return rep;
+    if (!std::isfinite(rep.residual)) return;
     // The predictor is never accepted as the solution: the residual is in length units (βh² r), so
     // at small h a predictor within tol can still be off by tol/(βh²) in acceleration, and those
     // steps add up (h = 2.5e-5 s: 6.7e-6 rad after 0.3 s instead of 4.8e-8). One Newton correction
     // from the predictor makes the residual quadratically small.
-    const bool converged = rep.residual <= opt.tol && rep.iterations > 0;
+    const bool converged = rep.residual <= opt.tol && it > 0;
     if (converged && !tangent_at_solution) break;
-    if (!converged && rep.iterations >= opt.max_iter) return rep;
+    if (!converged && it >= opt.max_iter) return;
 
     ws.S.topLeftCorner(r, r) = c_m * d.M + c_c * d.Ct + bh2 * d.Kt;
     if (converged) break;  // the dynamic block at the solution stays for the sensitivity step
@@ -155,11 +149,39 @@ StepReport step(const Model& model, GeneralizedAlphaWorkspace& ws, const General
     ws.S.bottomRightCorner(m, m).setZero();
     ws.lu.compute(ws.S);
     ws.sol = ws.lu.solve(ws.rhs);
-    if (!ws.sol.allFinite()) return rep;  // singular iteration matrix: report, do not iterate on NaN
+    if (!ws.sol.allFinite()) return;  // singular iteration matrix: report, do not iterate on NaN
     s.q -= ws.sol.head(r);
     s.lambda -= ws.sol.tail(m) / bh2;  // the unknown is λ̃ = βh² λ
   }
   rep.converged = true;
+}
+
+}  // namespace
+
+StepReport step(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
+                const Eigen::Ref<const Vec>& u_next, const NewtonSettings& opt, StepState& s,
+                bool tangent_at_solution) {
+  ws.q_prev = s.q;
+  ws.v_prev = s.v;
+  ws.vdot_prev = s.vdot;
+  ws.a_prev = s.a;
+  ws.lambda_prev = s.lambda;
+  s.t += h;
+
+  // Predictor: unchanged true acceleration, the closest on smooth motion.
+  const double bh2 = p.beta * h * h;
+  s.a = (ws.vdot_prev - p.alpha_m * ws.a_prev) / (1.0 - p.alpha_m);
+  s.q = ws.q_prev + h * ws.v_prev + (h * h * (0.5 - p.beta)) * ws.a_prev + bh2 * s.a;
+  StepReport rep;
+  newton(model, ws, p, h, u_next, opt, s, tangent_at_solution, rep);
+  if (rep.converged) return rep;
+  // A state off the slow manifold of a stiff element (an NLP iterate with a strained beam) has a v̇
+  // of 1e7 rad/s² in the beam's rotations; extrapolated, it starts Newton 100 rad away, where it
+  // does not converge. Then Newton starts again from q_n + h v_n, which extrapolates no acceleration.
+  s.q = ws.q_prev + h * ws.v_prev;
+  s.lambda = ws.lambda_prev;
+  ++rep.iterations;
+  newton(model, ws, p, h, u_next, opt, s, tangent_at_solution, rep);
   return rep;
 }
 

@@ -104,8 +104,12 @@ KinematicsResult solve_kinematics(const Model& model, ModelData& d, const Eigen:
 
 namespace {
 
-// Matrix (27) [K_t Bᵀ −A; B 0 0; D 0 0] from data evaluated with kTangent | kConstraints | kOutputs.
-void assemble_equilibrium_jacobian(const Model& model, const ModelData& d, Mat& S) {
+// Matrix (27) [K_t Bᵀ −A; B 0 0; D 0 0] from data evaluated with kTangent | kConstraints | kOutputs, its
+// force rows divided by their largest entries (written to force_scale, r): a stiff element (a beam's
+// EA/L of 1e8 N/m) would otherwise set the scale of every pivot, and the O(1) pivots of the rigid
+// coordinates would read as singular. The rows of Φ and y are left alone, so a right-hand side that is
+// zero in the force rows (the rate (30)) is solved with the factor as it is.
+void assemble_equilibrium_jacobian(const Model& model, const ModelData& d, Mat& S, Vec& force_scale) {
   const Index r = model.nq(), m = model.n_constraints(), nu = model.n_inputs(), ny = model.n_outputs();
   S.setZero(r + m + nu, r + m + nu);
   S.topLeftCorner(r, r) = d.Kt;
@@ -113,6 +117,12 @@ void assemble_equilibrium_jacobian(const Model& model, const ModelData& d, Mat& 
   S.block(0, r + m, r, nu) = -model.input_matrix();
   S.block(r, 0, m, r) = d.B;
   S.block(r + m, 0, ny, r) = d.D;
+  force_scale.resize(r);
+  for (Index i = 0; i < r; ++i) {
+    const double big = S.row(i).cwiseAbs().maxCoeff();
+    force_scale[i] = big > 0.0 ? 1.0 / big : 1.0;
+  }
+  S.topRows(r) = force_scale.asDiagonal() * S.topRows(r);
 }
 
 // Newton on (27) for (q, λ, u) from out.q, lam, u; fills out (with the factorized (27) once converged).
@@ -132,8 +142,9 @@ void newton_equilibrium(const Model& model, ModelData& d, const Eigen::Ref<const
     const double force_scale = 1.0 + std::max(inf_norm(d.g), inf_norm(A * uu));
     return std::max(inf_norm(F.head(r)) / force_scale, inf_norm(F.tail(m + ny)));
   };
-  auto jacobian = [&]() -> const Mat& {  // at the state of the last assemble()
-    assemble_equilibrium_jacobian(model, d, S);
+  Vec force_scale(r);
+  auto jacobian = [&]() -> const Mat& {  // at the state of the last assemble(), force rows scaled
+    assemble_equilibrium_jacobian(model, d, S, force_scale);
     return S;
   };
   double res = assemble(out.q, lam, u);
@@ -147,7 +158,9 @@ void newton_equilibrium(const Model& model, ModelData& d, const Eigen::Ref<const
       out.message = "matrix (27) [K_t B^T -A; B 0 0; D 0 0] is singular at this configuration";
       break;
     }
-    const Vec step = -lu_S.solve(F);
+    Vec scaled_F = F;
+    scaled_F.head(r).array() *= force_scale.array();
+    const Vec step = -lu_S.solve(scaled_F);
     // A stiff element (a beam's EA/L of 1e8 N/m) turns the rounding of q into force residuals of
     // 1e-8 N, above tol however well q is solved: a correction below tol in length ends the iteration.
     if (inf_norm(step.head(r)) <= s.tol * (1.0 + inf_norm(out.q))) {
@@ -250,7 +263,8 @@ EquilibriumRate equilibrium_rate(const Model& model, ModelData& d, const Eigen::
   const Vec zr = Vec::Zero(r);
   evaluate(model, d, q, zr, zr, lambda, t, kTangent | kConstraints | kOutputs);
   Mat S;
-  assemble_equilibrium_jacobian(model, d, S);
+  Vec force_scale;
+  assemble_equilibrium_jacobian(model, d, S, force_scale);
   return equilibrium_rate(model, Eigen::PartialPivLU<Mat>(S), y_d_dot);
 }
 

@@ -44,7 +44,7 @@ struct GeneralizedAlphaWorkspace {
   Mat S;                         // (r + m)², iteration matrix (or the start matrix [M Bᵀ; B 0])
   Eigen::PartialPivLU<Mat> lu;   // factorization of S (of the start matrix after start())
   Vec rhs, sol;                  // r + m
-  Vec q_prev, v_prev, vdot_prev, a_prev;
+  Vec q_prev, v_prev, vdot_prev, a_prev, lambda_prev;
   Vec zero_r;
   StepState shifted;             // the state at t0 + δ of shift_start()
   Vec u_shifted;                 // s
