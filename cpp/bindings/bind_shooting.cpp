@@ -31,7 +31,8 @@ void bind_shooting(py::module_& m) {
              return std::make_unique<ShootingNLP>(model, settings, y_d, bind::objective_terms(terms));
            }),
            "model"_a.none(false), "settings"_a, "y_d"_a, "objective"_a,
-           "y_d: (N+1, n_y) outputs at the nodes; objective: list of (a (2r+s), b (N+1), weight, terminal).")
+           "y_d: (N+1, n_y) outputs at the nodes; objective: list of (a (2r+s), b (N+1), weight, terminal[, beams]); "
+           "non-empty beams: the strain energy of those beam elements (a, b empty).")
       .def_property_readonly("settings", &ShootingNLP::settings)
       .def_static(
           "memory_bytes",

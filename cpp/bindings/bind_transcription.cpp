@@ -23,7 +23,8 @@ void bind_transcription(py::module_& m) {
                                                        ydot_d0 ? *ydot_d0 : Vec());
            }),
            "model"_a.none(false), "settings"_a, "y_d"_a, "objective"_a, "ydot_d0"_a = py::none(),
-           "y_d: (K+1, n_y) outputs at the step times; objective: list of (a (2r+s), b (K+1), weight, terminal); "
+           "y_d: (K+1, n_y) outputs at the step times; objective: list of (a (2r+s), b (K+1), weight, "
+           "terminal[, beams]) (non-empty beams: the strain energy of those beam elements, a and b empty); "
            "ydot_d0: (n_y,) output rate at t0, a condition D(q0) v0 = ydot_d0 (None: no such row).")
       .def(
           "evaluate",

@@ -4,6 +4,7 @@
 
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
 
 #include <vector>
 
@@ -14,13 +15,18 @@ namespace umdms::bind {
 
 namespace py = pybind11;
 
-// [(a (2r+s), b (K+1), weight, terminal), ...] as built by InverseDynamicsProblem.objective_terms().
+// [(a (2r+s), b (K+1), weight, terminal[, beams]), ...] as built by InverseDynamicsProblem.objective_terms():
+// a non-empty beams (indices of beam elements) makes a strain-energy term, with a and b empty. The NLP's
+// constructor checks the terms against the model (check_objective, shooting.hpp).
 inline std::vector<ObjectiveTerm> objective_terms(const py::list& terms) {
   std::vector<ObjectiveTerm> obj;
   for (const auto& item : terms) {
     auto t = item.cast<py::tuple>();
-    if (t.size() != 4) throw std::invalid_argument("objective term must be (a, b, weight, terminal)");
-    obj.push_back(ObjectiveTerm{t[0].cast<Vec>(), t[1].cast<Vec>(), t[2].cast<double>(), t[3].cast<bool>()});
+    if (t.size() != 4 && t.size() != 5)
+      throw std::invalid_argument("objective term must be (a, b, weight, terminal) or (a, b, weight, terminal, beams)");
+    ObjectiveTerm term{t[0].cast<Vec>(), t[1].cast<Vec>(), t[2].cast<double>(), t[3].cast<bool>(), {}};
+    if (t.size() == 5) term.beams = t[4].cast<std::vector<int>>();
+    obj.push_back(std::move(term));
   }
   return obj;
 }

@@ -3,12 +3,66 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #ifdef _OPENMP
 #include <omp.h>
 #endif
 
 namespace umdms {
+
+void check_objective(const Model& model, const std::vector<ObjectiveTerm>& terms, int last) {
+  const Index nx = 2 * model.nq() + model.n_inputs();
+  const int n_beams = static_cast<int>(model.description().items<Beam>().size());
+  for (std::size_t i = 0; i < terms.size(); ++i) {
+    const ObjectiveTerm& t = terms[i];
+    const std::string term = "objective term " + std::to_string(i) + ": ";
+    if (!std::isfinite(t.weight)) throw std::invalid_argument(term + "weight must be finite");
+    if (!t.is_energy()) {
+      if (t.a.size() != nx || t.b.size() != last + 1)
+        throw std::invalid_argument(term + "a must have length 2r + s = " + std::to_string(nx) + " and b length " +
+                                    std::to_string(last + 1) + " (the number of nodes)");
+      continue;
+    }
+    if (t.a.size() != 0 || t.b.size() != 0)
+      throw std::invalid_argument(term + "a strain-energy term (beams given) takes no a and b (give them empty)");
+    std::vector<bool> seen(static_cast<std::size_t>(n_beams), false);
+    for (int k : t.beams) {
+      if (k < 0 || k >= n_beams)
+        throw std::invalid_argument(term + "beam index " + std::to_string(k) + " is not a beam of the model (it has " +
+                                    std::to_string(n_beams) + ")");
+      if (seen[k]) throw std::invalid_argument(term + "beam index " + std::to_string(k) + " is given twice");
+      seen[k] = true;
+    }
+  }
+}
+
+double evaluate_objective(const Model& model, const std::vector<ObjectiveTerm>& terms, const NodeLayout& layout,
+                          double h, const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> grad) {
+  const Index r = model.nq(), s = model.n_inputs();
+  const int n = layout.last;
+  double f = 0.0;
+  for (const ObjectiveTerm& term : terms) {
+    for (int k = 0; k <= n; ++k) {
+      const double w = term.weight * (term.terminal ? (k == n ? 1.0 : 0.0) : (k == 0 || k == n ? 0.5 * h : h));
+      if (w == 0.0) continue;
+      const Index oq = k * layout.stride + layout.q;
+      if (term.is_energy()) {
+        f += w * beam_strain_energy(model, term.beams, x.segment(oq, r), w, grad.segment(oq, r));
+        continue;
+      }
+      const Index ov = k * layout.stride + layout.v, ou = k * layout.stride + layout.u;
+      const double e = term.a.head(r).dot(x.segment(oq, r)) + term.a.segment(r, r).dot(x.segment(ov, r)) +
+                       term.a.tail(s).dot(x.segment(ou, s)) - term.b[k];
+      f += w * e * e;
+      grad.segment(oq, r) += (2.0 * w * e) * term.a.head(r);
+      grad.segment(ov, r) += (2.0 * w * e) * term.a.segment(r, r);
+      grad.segment(ou, s) += (2.0 * w * e) * term.a.tail(s);
+    }
+  }
+  return f;
+}
 
 ShootingNLP::ShootingNLP(std::shared_ptr<const Model> model, const ShootingSettings& settings, const Mat& y_d,
                          std::vector<ObjectiveTerm> objective)
@@ -30,9 +84,7 @@ ShootingNLP::ShootingNLP(std::shared_ptr<const Model> model, const ShootingSetti
   check_newton(set_.newton);
   if (y_d_.rows() != set_.N + 1 || y_d_.cols() != ny_)
     throw std::invalid_argument("y_d must have shape (N + 1, n_outputs)");
-  for (const auto& t : objective_)
-    if (t.a.size() != n_x_ || t.b.size() != set_.N + 1)
-      throw std::invalid_argument("objective term: a must have length 2r + s and b length N + 1");
+  check_objective(*model_, objective_, set_.N);
   h_s_ = (set_.tf - set_.t0) / set_.N;
   h_ = h_s_ / set_.M;
   integ_.h = h_;
@@ -172,18 +224,7 @@ ShootingReport ShootingNLP::evaluate(const Eigen::Ref<const Vec>& x, Eigen::Ref<
 
 double ShootingNLP::objective(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> grad) const {
   grad.setZero();
-  double f = 0.0;
-  const int N = set_.N;
-  for (const auto& term : objective_) {
-    for (int k = 0; k <= N; ++k) {
-      const double w = term.terminal ? (k == N ? 1.0 : 0.0) : (k == 0 || k == N ? 0.5 * h_s_ : h_s_);
-      if (w == 0.0) continue;
-      const double e = term.a.dot(x.segment(k * n_x_, n_x_)) - term.b[k];
-      f += term.weight * w * e * e;
-      grad.segment(k * n_x_, n_x_) += (2.0 * term.weight * w * e) * term.a;
-    }
-  }
-  return f;
+  return evaluate_objective(*model_, objective_, NodeLayout{n_x_, 0, r_, 2 * r_, set_.N}, h_s_, x, grad);
 }
 
 ShootingReport ShootingNLP::dense(const Eigen::Ref<const Vec>& x, StepStates& traj) {

@@ -31,9 +31,7 @@ TranscriptionNLP::TranscriptionNLP(std::shared_ptr<const Model> model, const Tra
   if (y_d_.rows() != K + 1 || y_d_.cols() != ny_) throw std::invalid_argument("y_d must have shape (K + 1, n_outputs)");
   if (ydot_d0_.size() != 0 && ydot_d0_.size() != ny_)
     throw std::invalid_argument("ydot_d0 must have length n_outputs (or be empty)");
-  for (const auto& t : objective_)
-    if (t.a.size() != 2 * r_ + s_ || t.b.size() != K + 1)
-      throw std::invalid_argument("objective term: a must have length 2r + s and b length K + 1");
+  check_objective(*model_, objective_, K);
   h_ = (tf - t0) / K;
   n_c_ = 3 * m_ + 2 * r_ + ny_ + ydot_d0_.size() + K * (4 * r_ + m_ + ny_);
   find_patterns();
@@ -212,23 +210,7 @@ void TranscriptionNLP::evaluate(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> 
 
 double TranscriptionNLP::objective(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> grad) const {
   grad.setZero();
-  double f = 0.0;
-  const Index ou = 4 * r_ + m_;
-  for (const auto& term : objective_) {
-    for (int n = 0; n <= K_; ++n) {
-      const double w = term.terminal ? (n == K_ ? 1.0 : 0.0) : (n == 0 || n == K_ ? 0.5 * h_ : h_);
-      if (w == 0.0) continue;
-      const Index o = n * nz_;
-      const double e = term.a.head(r_).dot(x.segment(o, r_)) + term.a.segment(r_, r_).dot(x.segment(o + r_, r_)) +
-                       term.a.tail(s_).dot(x.segment(o + ou, s_)) - term.b[n];
-      const double g = 2.0 * term.weight * w * e;
-      f += term.weight * w * e * e;
-      grad.segment(o, r_) += g * term.a.head(r_);
-      grad.segment(o + r_, r_) += g * term.a.segment(r_, r_);
-      grad.segment(o + ou, s_) += g * term.a.tail(s_);
-    }
-  }
-  return f;
+  return evaluate_objective(*model_, objective_, NodeLayout{nz_, 0, r_, 4 * r_ + m_, K_}, h_, x, grad);
 }
 
 }  // namespace umdms

@@ -233,8 +233,13 @@ class TranscriptionSettings:
     tf: float
     rho_inf: float
 
+# (a (2r+s), b (nodes), weight, terminal), or (empty, empty, weight, terminal, beams) for the strain
+# energy of the beam elements `beams` (InverseDynamicsProblem.objective_terms builds them).
+ObjectiveTerm = tuple[ArrayLike, ArrayLike, float, bool] | tuple[ArrayLike, ArrayLike, float, bool, list[int]]
+
 class ShootingNLP:
-    def __init__(self, model: Model, settings: ShootingSettings, y_d: ArrayLike, objective: list) -> None: ...
+    def __init__(self, model: Model, settings: ShootingSettings, y_d: ArrayLike,
+                 objective: list[ObjectiveTerm]) -> None: ...
     settings: ShootingSettings
     @staticmethod
     def memory_bytes(model: Model, settings: ShootingSettings) -> int: ...
@@ -250,7 +255,7 @@ class ShootingNLP:
     def dense(self, x: ArrayLike) -> dict[str, object]: ...
 
 class TranscriptionNLP:
-    def __init__(self, model: Model, settings: TranscriptionSettings, y_d: ArrayLike, objective: list,
+    def __init__(self, model: Model, settings: TranscriptionSettings, y_d: ArrayLike, objective: list[ObjectiveTerm],
                  ydot_d0: ArrayLike | None = None) -> None: ...
     n_variables: int
     n_constraints: int

@@ -1,14 +1,16 @@
 """The inverse dynamics problem: model, desired outputs over [t0, tf], objective (paper eq. 4).
 
-The objective is a weighted sum of squared linear functions of the node variables (q, q̇, u):
+The objective is a weighted sum of terms, each a function of the node variables (q, q̇, u):
 
 - :func:`internal` — (cᵀq)², e.g. β² with c picking θ8 − θ5 (paper eq. 40);
 - :func:`internal_deviation` — (cᵀ(q − q_e(t)))², the deviation from the equilibrium (rigid) motion of
   eqs. (26–32): the right choice as soon as gravity or a preload makes the rest value of cᵀq non-zero;
 - :func:`internal_rate` — (cᵀq̇)²;  :func:`inputs` — uᵀWu;
+- :func:`strain_energy` — U(q), the elastic strain energy of a group of beam elements (of all by default);
 - :func:`terminal` — any of these evaluated at tf only (the term E of eq. 4).
 
-Running terms are integrated over the shooting nodes by the trapezoidal rule.
+Running terms are integrated over the shooting nodes (the steps, for direct transcription) by the
+trapezoidal rule. The gradient is exact for every term (for strain_energy, ∂U/∂q of the beam element).
 """
 from __future__ import annotations
 
@@ -21,18 +23,21 @@ from ._checks import as_array, check_model, count, finite_number, real_array
 from .model import Model
 from .trajectory import Trajectory
 
-__all__ = ["Term", "internal", "internal_deviation", "internal_rate", "inputs", "terminal", "InverseDynamicsProblem"]
+__all__ = ["Term", "internal", "internal_deviation", "internal_rate", "inputs", "strain_energy", "terminal",
+           "InverseDynamicsProblem"]
 
 Coefficients = Union[Mapping[str, float], Sequence[float], np.ndarray]
 
 
 @dataclass(frozen=True)
 class Term:
-    """weight · (c_qᵀ q + c_vᵀ q̇ + c_uᵀ u − target(t))², one squared linear function of a node.
+    """weight · (c_qᵀ q + c_vᵀ q̇ + c_uᵀ u − target(t))², one squared linear function of a node, or
+    (kind "strain_energy") weight · U(q), the strain energy of the beam elements ``beams``.
 
     ``kind`` names the term; ``coefficients`` is what the user gave (coordinate names or an array);
     ``relative_to_equilibrium`` makes target(t) = c_qᵀ q_e(t); ``terminal`` evaluates it at tf only.
-    Inputs terms (uᵀWu) are expanded into one Term per eigenvector of W.
+    Inputs terms (uᵀWu) are expanded into one Term per eigenvector of W. ``beams``: a tuple of beam
+    indices in model order, or None for all beams of the model.
     """
 
     kind: str
@@ -41,6 +46,7 @@ class Term:
     relative_to_equilibrium: bool = False
     terminal: bool = False
     input_vector: Any = None
+    beams: Any = None
 
 
 def _weight(w: Any) -> float:
@@ -84,6 +90,34 @@ def inputs(weight: Union[float, Sequence[float], np.ndarray] = 1.0) -> Term:
     """uᵀWu with W = weight·I (a number), diag(weight) (a vector) or a symmetric PSD matrix."""
     real_array(weight, "inputs weight")
     return Term("inputs", None, 1.0, input_vector=weight)
+
+
+def strain_energy(beams: Sequence[int] | None = None, weight: float = 1.0) -> Term:
+    """U(q) = Σ_e (L/2) eᵀ C e, the elastic strain energy of the beam elements ``beams``: their indices in
+    model order (the order of ModelBuilder.add_beam calls; ModelBuilder.beam_count before a
+    mesh_beam is the index of its first element), or None for all beams of the model. The indices are
+    checked against the model by the problem."""
+    if beams is not None:
+        if isinstance(beams, (str, bytes)) or not isinstance(beams, (Sequence, np.ndarray)):
+            raise TypeError(f"beams must be a sequence of beam indices (int) or None, got {type(beams).__name__}")
+        idx = []
+        for k in beams:
+            if isinstance(k, (bool, np.bool_)) or not isinstance(k, (int, np.integer)):
+                raise TypeError(f"beams: indices must be integers, got {k!r}")
+            if k < 0:
+                raise ValueError(f"beams: index {int(k)} is negative")
+            if int(k) in idx:
+                raise ValueError(f"beams: index {int(k)} is given twice")
+            idx.append(int(k))
+        if not idx:
+            raise ValueError("beams must name at least one beam element (None: all beams of the model)")
+        beams = tuple(idx)
+    return Term("strain_energy", None, _weight(weight), beams=beams)
+
+
+def _beam_count(model: Model) -> int:
+    """The number of beam elements of ``model`` (its add_beam calls; mesh_beam makes one per element)."""
+    return sum(1 for kind, _ in model.spec()["calls"] if kind == "add_beam")
 
 
 def terminal(term: Term) -> Term:
@@ -133,7 +167,9 @@ class InverseDynamicsProblem:
             raise TypeError("objective must be a Term or a non-empty list of Terms (umdms.problem.internal, ...)")
         self.model, self.trajectory, self.terms = model, trajectory, terms
         for t in terms:  # validate coefficients now, not inside the solver
-            if t.coefficients is not None:
+            if t.kind == "strain_energy":
+                self._beams(t)
+            elif t.coefficients is not None:
                 coefficient_vector(model, t.coefficients)
             else:
                 self._input_matrix(t.input_vector)
@@ -158,14 +194,31 @@ class InverseDynamicsProblem:
             raise ValueError("inputs weight must be symmetric positive semi-definite")
         return W
 
+    def _beams(self, t: Term) -> list[int]:
+        """The beam indices of a strain_energy term, checked against the model."""
+        n = _beam_count(self.model)
+        if n == 0:
+            raise ValueError(f"strain_energy: model {self.model.name!r} has no beam elements")
+        if t.beams is None:
+            return list(range(n))
+        for k in t.beams:
+            if k >= n:
+                raise ValueError(f"strain_energy: beams: index {k} is not a beam of the model (it has {n}, "
+                                 f"indices 0 … {n - 1})")
+        return list(t.beams)
+
     def needs_equilibrium(self) -> bool:
         return any(t.relative_to_equilibrium for t in self.terms)
 
-    def objective_terms(self, N: int, q_equilibrium: np.ndarray | None) -> list[tuple[np.ndarray, np.ndarray, float, bool]]:
-        """The (a (2r+s), b (N+1), weight, terminal) tuples of the C++ NLP."""
+    def objective_terms(self, N: int, q_equilibrium: np.ndarray | None) -> list[tuple[Any, ...]]:
+        """The (a (2r+s), b (N+1), weight, terminal) tuples of the C++ NLP; a strain_energy term is
+        (empty, empty, weight, terminal, beams)."""
         r, s = self.model.nq, self.model.n_inputs
-        out = []
+        out: list[tuple[Any, ...]] = []
         for t in self.terms:
+            if t.kind == "strain_energy":
+                out.append((np.zeros(0), np.zeros(0), t.weight, t.terminal, self._beams(t)))
+                continue
             if t.kind == "inputs":
                 lam, vec = np.linalg.eigh(self._input_matrix(t.input_vector))
                 for l, e in zip(lam, vec.T):

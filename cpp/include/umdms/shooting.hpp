@@ -9,8 +9,9 @@
 //
 // laid out as c_kin, then per node k: c_trᵏ followed (k < N) by c_contᵏ. The Jacobian structure is
 // fixed at construction (triplets); evaluate() writes values in that order. The objective is a sum
-// of squared linear functions of the node variables, integrated over the nodes by the trapezoidal
-// rule, plus terminal terms at node N.
+// of terms, each a function of the node variables (a squared linear function, or the strain energy of
+// a group of beam elements), integrated over the nodes by the trapezoidal rule, plus terminal terms
+// at node N (evaluate_objective, shared with the transcription NLP).
 #pragma once
 
 #include <memory>
@@ -22,14 +23,36 @@
 
 namespace umdms {
 
-// One objective term: weight · Σ_k ω_k (aᵀ xᵏ − b_k)², ω_k the trapezoidal weights h_s (½ h_s at the
-// ends) for a running term, ω_N = 1 and ω_k = 0 otherwise for a terminal term.
+// One objective term: weight · Σ_k ω_k φ(xᵏ), ω_k the trapezoidal weights h (½ h at the ends) for a
+// running term, ω_n = 1 at the last node and ω_k = 0 otherwise for a terminal term, with
+//     φ(xᵏ) = (aᵀ (qᵏ, vᵏ, uᵏ) − b_k)²               a squared linear function (beams empty), or
+//     φ(xᵏ) = U(qᵏ) = Σ_{e ∈ beams} U_e(qᵏ)          the elastic strain energy of the beam elements
+//                                                    `beams` (beam_strain_energy, model.hpp).
 struct ObjectiveTerm {
-  Vec a;                 // 2r + s: the linear function of (q, v, u) at a node
-  Vec b;                 // N + 1: its target value at each node
+  Vec a;                   // 2r + s: the linear function of (q, v, u) at a node; empty for an energy term
+  Vec b;                   // n + 1: its target value at each node; empty for an energy term
   double weight = 1.0;
   bool terminal = false;
+  std::vector<int> beams;  // non-empty: an energy term of these beams (indices into items<Beam>(), distinct)
+  bool is_energy() const { return !beams.empty(); }
 };
+
+// Where the (q, v, u) of node k lie in the NLP's variables: q at k·stride + q, v at k·stride + v, u at
+// k·stride + u; nodes 0 … last.
+struct NodeLayout {
+  Index stride = 0, q = 0, v = 0, u = 0;
+  int last = 0;
+};
+
+// Throws std::invalid_argument, naming the term and the reason, unless every term fits `model` and
+// nodes 0 … last: a of length 2r + s and b of length last + 1, or, for an energy term, a and b empty and
+// beams distinct indices of beam elements of the model.
+void check_objective(const Model& model, const std::vector<ObjectiveTerm>& terms, int last);
+
+// Σ_terms weight Σ_k ω_k φ(xᵏ) at x, with node step h (the spacing of the quadrature nodes); adds its
+// gradient to grad (the length of x). The one place that evaluates objective terms: both NLPs call it.
+double evaluate_objective(const Model& model, const std::vector<ObjectiveTerm>& terms, const NodeLayout& layout,
+                          double h, const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> grad);
 
 struct ShootingSettings {
   int N = 80, M = 5;

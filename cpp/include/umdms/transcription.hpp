@@ -17,8 +17,8 @@
 // The dynamic rows are forces, unscaled: with the integrator's factor βh² the rows would differ by 1e5
 // in scale and MUMPS (run without scaling, see umdms.shooting.DEFAULT_IPOPT_OPTIONS) needs 7 instead of
 // 5 iterations at 240 steps.
-// The objective is that of the shooting NLP (objective terms on (q, v, u)), integrated over the steps
-// by the trapezoidal rule. The Jacobian pattern of the model blocks is found once by evaluating the
+// The objective is that of the shooting NLP (objective terms on (q, v, u), evaluate_objective in
+// shooting.hpp), integrated over the steps by the trapezoidal rule. The Jacobian pattern of the model blocks is found once by evaluating the
 // model at random states (a structural zero stays zero at every state).
 #pragma once
 
@@ -40,7 +40,7 @@ struct TranscriptionSettings {
 
 class TranscriptionNLP {
  public:
-  // y_d: (K + 1) × n_y; objective terms with b of length K + 1; ydot_d0: ẏ_d(t0) (n_y) for the output
+  // y_d: (K + 1) × n_y; objective terms with b of length K + 1 (or energy terms); ydot_d0: ẏ_d(t0) (n_y) for the output
   // rate condition at t0, or empty for none. Throws std::invalid_argument on bad settings or sizes.
   TranscriptionNLP(std::shared_ptr<const Model> model, const TranscriptionSettings& settings, const Mat& y_d,
                    std::vector<ObjectiveTerm> objective, const Vec& ydot_d0 = Vec());
