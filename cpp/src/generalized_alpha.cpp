@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace umdms {
@@ -117,6 +118,11 @@ void newton(const Model& model, GeneralizedAlphaWorkspace& ws, const Generalized
   const double bh2 = p.beta * h * h;
   const double c_m = (1.0 - p.alpha_m) / (1.0 - p.alpha_f);  // βh² β′
   const double c_c = p.gamma * h;                             // βh² γ′
+  // Newton's steps are halved (up to 10 times each) while they raise the residual: on a stiff element
+  // far from the solution a full step can land at another root of the step equations (rotations 0.5
+  // rad off after one step of an NLP iterate with a strained beam) or where Newton does not converge.
+  double last_residual = std::numeric_limits<double>::infinity();
+  int halvings = 0;
   for (int it = 0;; ++it, ++rep.iterations) {
     // v, v̇, a from q exactly (no accumulated increments).
     s.a = (s.q - ws.q_prev - h * ws.v_prev - (h * h * (0.5 - p.beta)) * ws.a_prev) / bh2;
@@ -133,7 +139,16 @@ void newton(const Model& model, GeneralizedAlphaWorkspace& ws, const Generalized
     const double sscale = std::max(
         (c_m * d.M.diagonal() + c_c * d.Ct.diagonal() + bh2 * d.Kt.diagonal()).cwiseAbs().maxCoeff(), 1e-300);
     rep.residual = std::max(inf_norm(ws.rhs.head(r)) / sscale, inf_norm(ws.rhs.tail(m)));
+    if (it > 0 && !(rep.residual <= last_residual) && halvings < 10 && it < opt.max_iter) {
+      ws.sol *= 0.5;  // back to the midpoint of the last step
+      s.q += ws.sol.head(r);
+      s.lambda += ws.sol.tail(m) / bh2;
+      ++halvings;
+      continue;
+    }
     if (!std::isfinite(rep.residual)) return;
+    halvings = 0;
+    last_residual = rep.residual;
     // The predictor is never accepted as the solution: the residual is in length units (βh² r), so
     // at small h a predictor within tol can still be off by tol/(βh²) in acceleration, and those
     // steps add up (h = 2.5e-5 s: 6.7e-6 rad after 0.3 s instead of 4.8e-8). One Newton correction
@@ -176,9 +191,11 @@ StepReport step(const Model& model, GeneralizedAlphaWorkspace& ws, const General
   newton(model, ws, p, h, u_next, opt, s, tangent_at_solution, rep);
   if (rep.converged) return rep;
   // A state off the slow manifold of a stiff element (an NLP iterate with a strained beam) has a v̇
-  // of 1e7 rad/s² in the beam's rotations; extrapolated, it starts Newton 100 rad away, where it
-  // does not converge. Then Newton starts again from q_n + h v_n, which extrapolates no acceleration.
-  s.q = ws.q_prev + h * ws.v_prev;
+  // of 1e7 rad/s² in the beam's rotations, and the scheme's v of such an unresolved mode grows to
+  // h v̇ for a few steps: extrapolated, either starts Newton 10–100 rad away, where it does not
+  // converge. Then Newton starts again from q_n, where the stiff modes sit near their quasi-static
+  // values and the slow ones are h v off.
+  s.q = ws.q_prev;
   s.lambda = ws.lambda_prev;
   ++rep.iterations;
   newton(model, ws, p, h, u_next, opt, s, tangent_at_solution, rep);
