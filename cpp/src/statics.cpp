@@ -172,7 +172,13 @@ void newton_equilibrium(const Model& model, ModelData& d, const Eigen::Ref<const
       ++out.iterations;
       break;
     }
-    // Backtracking keeps Newton from leaving the basin on the first, largest steps.
+    // Backtracking keeps Newton from leaving the basin on the first, largest steps. It measures the
+    // force rows as the step does, divided by their largest Jacobian entries (lengths): in newtons, a
+    // stiff element's forces would outweigh the outputs and reject the steps that bring them home.
+    const auto merit = [&]() {
+      return std::max((F.head(r).array() * force_scale.array()).abs().maxCoeff(), inf_norm(F.tail(m + ny)));
+    };
+    const double merit0 = merit();
     double alpha = 1.0, res_try = res;
     Vec q_try, l_try, u_try;
     for (int ls = 0; ls < 30; ++ls, alpha *= 0.5) {
@@ -180,7 +186,7 @@ void newton_equilibrium(const Model& model, ModelData& d, const Eigen::Ref<const
       l_try = lam + alpha * step.segment(r, m);
       u_try = u + alpha * step.tail(nu);
       res_try = assemble(q_try, l_try, u_try);
-      if (std::isfinite(res_try) && res_try < res) break;
+      if (std::isfinite(res_try) && merit() < merit0) break;
     }
     out.q = q_try;
     lam = l_try;

@@ -1,4 +1,5 @@
-"""Command line: ``umdms check cart-three-arms`` and ``umdms solve cart-three-arms``."""
+"""Command line: ``umdms check EXAMPLE`` and ``umdms solve EXAMPLE`` for the benchmarks
+``cart-three-arms`` (the paper's) and ``flexible-cart-arms`` (its flexible counterpart)."""
 from __future__ import annotations
 
 import argparse
@@ -14,28 +15,65 @@ from . import examples
 from ._io import atomic_write, check_writable
 from .statics import zero_dynamics_poles
 
-EXAMPLES = ("cart-three-arms",)
+EXAMPLES = ("cart-three-arms", "flexible-cart-arms")
+# The flexible benchmark's optimality tolerance (Ipopt's overall "tol"; the constraints keep --tol): the
+# L-BFGS Hessian of the stiff strain energy brings the dual infeasibility down slowly, and a full-step
+# iteration asked for 1e-6 there wanders off an optimum it has already reached (docs/flexible.md).
+FLEXIBLE_OPTIONS = {"tol": 1e-4}
 
 
 def _check(name: str) -> int:
+    if name == "flexible-cart-arms":
+        return _check_flexible()
     model = examples.cart_three_arms()
     q0 = examples.cart_three_arms_initial_configuration(model)
     rel = _clean(examples.cart_three_arms_relative(q0))
     ev = model.evaluate(q0, what=("Phi", "y"))
-    poles = zero_dynamics_poles(model, q0)
-    print(f"model {model.name}")
-    print(f"  coordinates r = {model.nq}, constraints m = {model.n_constraints}, inputs s = {model.n_inputs}")
-    print(f"  degrees of freedom r - rank B = {model.degrees_of_freedom(q0)}, "
-          f"underactuation = {model.degrees_of_freedom(q0) - model.n_inputs}")
-    print(f"  q = ({', '.join(model.coordinate_names)})")
+    _print_structure(model, q0)
     print("initial configuration (t0)")
     print(f"  x = {rel[0]:.6f} m, alpha1 = {math.degrees(rel[1]):.4f} deg, "
           f"alpha2 = {math.degrees(rel[2]):.4f} deg, beta = {math.degrees(rel[3]):.4f} deg")
     print(f"  outputs (x, EF_x, EF_y) = ({', '.join(f'{v:.6f}' for v in _clean(ev.y))}), "
           f"|Phi| = {np.max(np.abs(ev.Phi)):.1e}")
-    print("zero dynamics poles (rad/s): " + ", ".join(_fmt(p) for p in poles))
+    _print_poles(zero_dynamics_poles(model, q0))
+    return 0
+
+
+def _print_structure(model, q0) -> None:
+    print(f"model {model.name}")
+    print(f"  coordinates r = {model.nq}, constraints m = {model.n_constraints}, inputs s = {model.n_inputs}")
+    print(f"  degrees of freedom r - rank B = {model.degrees_of_freedom(q0)}, "
+          f"underactuation = {model.degrees_of_freedom(q0) - model.n_inputs}")
+    print(f"  q = ({', '.join(model.coordinate_names)})")
+
+
+def _print_poles(poles: np.ndarray, shown: int | None = None) -> None:
+    if shown is not None:
+        poles = poles[np.argsort(np.abs(poles), kind="stable")][:shown]
+    print(("zero dynamics poles (rad/s)" + (f", the {shown} slowest" if shown else "") + ": ")
+          + ", ".join(_fmt(p) for p in poles))
     unstable = any(p.real > 0 for p in poles)
     print("  non-minimum phase: unstable zero dynamics" if unstable else "  minimum phase")
+
+
+def _check_flexible() -> int:
+    from .examples.flexible_cart_arms import flexible_cart_arms_data, link_nodes
+    from .statics import clamped_frequencies
+
+    model = examples.flexible_cart_arms()
+    q0 = examples.flexible_cart_arms_initial_configuration(model)
+    ev = model.evaluate(q0, what=("Phi", "y"))
+    _print_structure(model, q0)
+    nodes = link_nodes(model)
+    print(f"  link: {len(nodes) - 1} beam elements, nodes {nodes[0]} … {nodes[-1]}, payload "
+          f"{flexible_cart_arms_data()['elastic_link']['payload']['mass']} kg at the tip")
+    print("initial configuration (t0)")
+    print(f"  outputs (x, tip_x, tip_y) = ({', '.join(f'{v:.6f}' for v in _clean(ev.y))}), "
+          f"|Phi| = {np.max(np.abs(ev.Phi)):.1e}")
+    w = clamped_frequencies(model, nodes, q0)
+    print("clamped link natural frequencies (rad/s), the lowest: " + ", ".join(f"{x:.2f}" for x in w[:3]) +
+          f"; highest of the mesh {w[-1]:.3g}")
+    _print_poles(zero_dynamics_poles(model, q0), shown=6)
     return 0
 
 
@@ -44,7 +82,8 @@ def _solve(args: argparse.Namespace) -> int:
     from .plots import plot_paths, save_plots
     from .shooting import check_size, check_solver_args, solve_dms
 
-    problem = examples.cart_three_arms_problem()
+    flexible = args.example == "flexible-cart-arms"
+    problem = examples.flexible_cart_arms_problem() if flexible else examples.cart_three_arms_problem()
     # The arguments first (no folder for a call that fails anyway), then the folder, then the work:
     # a folder that cannot be created or written is found at once, not after the solve.
     check_size(problem.model, args.N, args.M)
@@ -55,26 +94,56 @@ def _solve(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ValueError(f"--out {args.out}: cannot create the folder ({exc.strerror or exc})") from exc
-    for path in (out / "solution.npz", out / "summary.json", *plot_paths(out).values()):
+    extra = _flexible_plot_paths(out) if flexible else []
+    for path in (out / "solution.npz", out / "summary.json", *plot_paths(out).values(), *extra):
         check_writable(path)
     sol = solve_dms(problem, N=args.N, M=args.M, rho_inf=args.rho_inf, threads=args.threads, tol=args.tol,
                     max_iter=args.max_iter, progress=not args.quiet, line_search=args.line_search,
-                    nlp_solver=args.nlp_solver)
+                    nlp_solver=args.nlp_solver, ipopt_options=FLEXIBLE_OPTIONS if flexible else None)
     sol.save(out / "solution.npz")
     _write_json(out / "summary.json", sol.summary())
     pngs = save_plots(sol, out)
+    if flexible:
+        pngs += _save_flexible_plots(sol, out)
     t = sol.timings
     err = sol.output_error()
     solver = "SQP" if sol.settings["nlp_solver"] == "sqp" else "Ipopt"
+    name = "tip rotation" if flexible else "beta"
     print(f"status: {'success' if sol.success else 'FAILED'} ({solver} {sol.status}: {sol.message})")
     print(f"iterations: {sol.iterations}, objective J = {sol.objective:.6e}")
     print(f"time: total {t['total']:.3f} s = evaluation {t['evaluation']:.3f} s + solver {t['solver']:.3f} s "
           f"+ initial guess {t['initial_guess']:.3f} s + dense replay {t['dense']:.3f} s")
-    print(f"max |beta| = {np.max(np.abs(sol.internal)):.6f} rad; beta(t0) = {sol.internal[0]:+.2e}, "
-          f"beta(tf) = {sol.internal[-1]:+.2e}")
+    print(f"max |{name}| = {np.max(np.abs(sol.internal)):.6f} rad; {name}(t0) = {sol.internal[0]:+.2e}, "
+          f"{name}(tf) = {sol.internal[-1]:+.2e}")
+    if flexible:
+        from .examples.flexible_cart_arms import link_beams
+        U, _ = _core_strain_energy(sol, link_beams(sol.model))
+        print(f"peak inputs (F, T1, T2) = ({', '.join(f'{v:.4g}' for v in np.max(np.abs(sol.u_nodes), axis=0))}), "
+              f"peak strain energy {np.max(U):.4e} J")
     print(f"output error: nodes {err['nodes_max']:.2e} m, dense {err['dense_max']:.2e} m")
     print(f"wrote {out / 'solution.npz'}, {out / 'summary.json'}, " + ", ".join(str(p) for p in pngs))
     return 0 if sol.success else 1
+
+
+def _core_strain_energy(sol, beams):
+    from . import _core
+    return _core.beam_strain_energy(sol.model.core, beams, sol.q)
+
+
+def _flexible_plot_paths(out: Path) -> list[Path]:
+    return [out / "shapes.png", out / "deformation.png"]
+
+
+def _save_flexible_plots(sol, out: Path) -> list[Path]:
+    """Snapshots of the arm and its deformation over time, where umdms.plots has them."""
+    from . import plots
+    from .examples.flexible_cart_arms import link_nodes
+    if not hasattr(plots, "plot_link_shapes"):
+        return []
+    nodes = link_nodes(sol.model)
+    figs = {"shapes.png": plots.plot_link_shapes(sol, nodes), "deformation.png": plots.plot_link_deformation(sol, nodes)}
+    return [atomic_write(out / name, lambda fh, fig=fig: fig.savefig(fh, format="png", dpi=120))
+            for name, fig in figs.items()]
 
 
 def _flag_names(message: str) -> str:
@@ -101,10 +170,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="umdms", description="Feedforward control of underactuated and flexible manipulators: "
         "'umdms check cart-three-arms' prints the benchmark model, 'umdms solve cart-three-arms' computes its "
-        "inputs by direct multiple shooting.")
+        "inputs by direct multiple shooting; flexible-cart-arms is its flexible counterpart (an elastic link).")
     sub = parser.add_subparsers(dest="command", required=True)
     check = sub.add_parser("check", help="build an example model and print its structure and zero dynamics")
-    check.add_argument("example", choices=EXAMPLES, help="the benchmark: cart with three arms (paper section 8)")
+    check.add_argument("example", choices=EXAMPLES, help="cart-three-arms: the paper's benchmark (section 8); "
+                       "flexible-cart-arms: its arm 3 replaced by an elastic strip")
     solve = sub.add_parser("solve", help="feedforward inputs by direct multiple shooting; writes npz, JSON, PNGs")
     solve.add_argument("example", choices=EXAMPLES, help="the benchmark task: semicircle, t = 0 … 2 s")
     solve.add_argument("--N", type=int, default=80, help="shooting intervals (default 80)")

@@ -153,3 +153,34 @@ def zero_dynamics_poles(model: Model, q: Any = None, t: float = 0.0, *, find_res
     configuration ``q`` (default ``q_ref``), or at the static equilibrium with its outputs where q is
     not at rest: see :func:`zero_dynamics`."""
     return zero_dynamics(model, q, t, find_rest=find_rest).poles
+
+
+def clamped_frequencies(model: Model, nodes: Any, q: Any = None) -> np.ndarray:
+    """Natural frequencies (rad/s, ascending) of the chain of nodes ``nodes`` (root first, e.g. a meshed
+    link) clamped at its root, linearized about q (default ``q_ref``): K_t φ = ω² M φ on the free
+    coordinates of nodes[1:], everything else held, so the elements and point masses on those nodes
+    (a payload) count. Solved as the inverse pencil M φ = ω⁻² K_t φ: a beam's shear–rotation modes lie
+    1e19 above ω₁² in the direct one. Raises ValueError for an unknown node or a chain whose K_t is
+    not positive definite there (it is not held by the clamp, or it buckles)."""
+    import scipy.linalg
+
+    check_model(model)
+    q = model.q_ref if q is None else as_vector(q, model.nq, "q")
+    if isinstance(nodes, str) or not isinstance(nodes, (list, tuple)) or len(nodes) < 2:
+        raise TypeError("nodes must be a list of at least two node names, root first")
+    idx = []
+    for node in nodes[1:]:
+        found = [model.index(node, axis) for axis in ("x", "y", "theta")
+                 if (node, axis) in model._index]  # noqa: SLF001 - the model's own table
+        if not found:
+            raise ValueError(f"nodes: {node!r} has no free coordinate in the model")
+        idx += found
+    ev = model.evaluate(q, what=("M", "Kt"))
+    K, M = ev.Kt[np.ix_(idx, idx)], ev.M[np.ix_(idx, idx)]
+    K = 0.5 * (K + K.T)
+    try:
+        mu = scipy.linalg.eigh(M, K, eigvals_only=True)
+    except np.linalg.LinAlgError:
+        raise ValueError("nodes: the chain's stiffness is not positive definite at q (not clamped at its root, "
+                         "or buckled)") from None
+    return np.sort(1.0 / np.sqrt(mu[mu > 0]))
