@@ -114,3 +114,4 @@ def test_bad_arguments():
     with pytest.raises(ValueError, match="nodes: 'nowhere'"):
         model = flexible_cart_arms(2)
         clamped_frequencies(model, ["link", "nowhere"])
+
