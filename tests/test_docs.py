@@ -91,6 +91,14 @@ def check_building_a_model(scope: dict, tmp: Path) -> None:
     fd = np.concatenate([ends[0].q_end - ends[1].q_end, ends[0].v_end - ends[1].v_end]) / (2 * eps)
     column = out.jacobian[:, 2 * r + s]
     assert np.abs(column).max() > 1e-6 and np.allclose(column, fd, rtol=0, atol=1e-6 * np.abs(column).max() + 1e-9)
+    # The flexible arm: the frequencies and the pole the README quotes.
+    arm, link = scope["arm"], scope["link"]
+    assert link == ["hub", "hub.1", "hub.2", "hub.3", "hub.4"] and arm.nq == 13
+    w = umdms.statics.clamped_frequencies(arm, link)
+    assert w[0] == pytest.approx(28.4, abs=0.05) and w[1] == pytest.approx(429, abs=1)
+    p = umdms.zero_dynamics_poles(arm, arm.q_ref)
+    real = np.sort(p[np.abs(p.imag) < 1e-9 * np.abs(p)].real)
+    assert np.min(np.abs(real)) == pytest.approx(248.0, abs=0.5) and real.max() > 0
 
 
 def check_the_benchmark_and_its_variants(scope: dict, tmp: Path) -> None:
@@ -125,7 +133,7 @@ def test_every_python_block_has_its_checks():
     """A new block in a new section must come with assertions on its results."""
     groups = python_groups()
     assert set(groups) == set(CHECKS), f"python blocks without checks: {set(groups) - set(CHECKS)}"
-    assert [len(groups[key]) for key in CHECKS] == [1, 3, 1, 1]
+    assert [len(groups[key]) for key in CHECKS] == [1, 4, 1, 1]
 
 
 SLOW = {("README.md", "Solving your own task")}  # the benchmark's full solve and its plots: the slow block

@@ -108,11 +108,38 @@ StepReport shift_start(const Model& model, GeneralizedAlphaWorkspace& ws, const 
 
 namespace {
 
-// Newton on the step equations from s.q, s.lambda (the predictor); the previous state is in ws.*_prev.
-// Adds its iterations to rep; rep.converged stays false where it fails.
+// The step equations at s.q, s.lambda (the previous state in ws.*_prev): sets s.a, s.v, s.vdot from q
+// exactly (no accumulated increments), evaluates ws.data (M, g, Φ, B, K_t, C_t) and writes the scaled
+// residual (βh² r, Φ) to ws.rhs. Returns its size in length units: the dynamic rows divided by the
+// largest diagonal entry of the dynamic block of S.
+double step_residual(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
+                     const Eigen::Ref<const Vec>& u_next, StepState& s) {
+  const Index r = model.nq(), m = model.n_constraints();
+  ModelData& d = ws.data;
+  const double bh2 = p.beta * h * h;
+  const double c_m = (1.0 - p.alpha_m) / (1.0 - p.alpha_f);
+  const double c_c = p.gamma * h;
+  s.a = (s.q - ws.q_prev - h * ws.v_prev - (h * h * (0.5 - p.beta)) * ws.a_prev) / bh2;
+  s.v = ws.v_prev + (h * (1.0 - p.gamma)) * ws.a_prev + (h * p.gamma) * s.a;
+  s.vdot = ((1.0 - p.alpha_m) * s.a + p.alpha_m * ws.a_prev - p.alpha_f * ws.vdot_prev) / (1.0 - p.alpha_f);
+  evaluate(model, d, s.q, s.v, s.vdot, s.lambda, s.t, kMass | kForces | kConstraints | kTangent);
+  ws.rhs.head(r).noalias() = d.M * s.vdot;
+  ws.rhs.head(r) += d.g;
+  ws.rhs.head(r).noalias() += d.B.transpose() * s.lambda;
+  ws.rhs.head(r).noalias() -= model.input_matrix() * u_next;
+  ws.rhs.head(r) *= bh2;
+  ws.rhs.tail(m) = d.Phi;
+  const double sscale = std::max(
+      (c_m * d.M.diagonal() + c_c * d.Ct.diagonal() + bh2 * d.Kt.diagonal()).cwiseAbs().maxCoeff(), 1e-300);
+  return std::max(inf_norm(ws.rhs.head(r)) / sscale, inf_norm(ws.rhs.tail(m)));
+}
+
+// Newton on the step equations from s.q, s.lambda (the predictor), whose step_residual is `residual`
+// when that is finite (ws holds its evaluation) and is computed here otherwise. Adds its iterations
+// to rep; rep.converged stays false where it fails.
 void newton(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
             const Eigen::Ref<const Vec>& u_next, const NewtonSettings& opt, StepState& s, bool tangent_at_solution,
-            StepReport& rep) {
+            double residual, StepReport& rep) {
   const Index r = model.nq(), m = model.n_constraints();
   ModelData& d = ws.data;
   const double bh2 = p.beta * h * h;
@@ -124,21 +151,7 @@ void newton(const Model& model, GeneralizedAlphaWorkspace& ws, const Generalized
   double last_residual = std::numeric_limits<double>::infinity();
   int halvings = 0;
   for (int it = 0;; ++it, ++rep.iterations) {
-    // v, v̇, a from q exactly (no accumulated increments).
-    s.a = (s.q - ws.q_prev - h * ws.v_prev - (h * h * (0.5 - p.beta)) * ws.a_prev) / bh2;
-    s.v = ws.v_prev + (h * (1.0 - p.gamma)) * ws.a_prev + (h * p.gamma) * s.a;
-    s.vdot = ((1.0 - p.alpha_m) * s.a + p.alpha_m * ws.a_prev - p.alpha_f * ws.vdot_prev) / (1.0 - p.alpha_f);
-    evaluate(model, d, s.q, s.v, s.vdot, s.lambda, s.t, kMass | kForces | kConstraints | kTangent);
-    ws.rhs.head(r).noalias() = d.M * s.vdot;
-    ws.rhs.head(r) += d.g;
-    ws.rhs.head(r).noalias() += d.B.transpose() * s.lambda;
-    ws.rhs.head(r).noalias() -= model.input_matrix() * u_next;
-    ws.rhs.head(r) *= bh2;
-    ws.rhs.tail(m) = d.Phi;
-    // Residual in length units: divided by the largest diagonal entry of the dynamic block of S.
-    const double sscale = std::max(
-        (c_m * d.M.diagonal() + c_c * d.Ct.diagonal() + bh2 * d.Kt.diagonal()).cwiseAbs().maxCoeff(), 1e-300);
-    rep.residual = std::max(inf_norm(ws.rhs.head(r)) / sscale, inf_norm(ws.rhs.tail(m)));
+    rep.residual = (it == 0 && std::isfinite(residual)) ? residual : step_residual(model, ws, p, h, u_next, s);
     if (it > 0 && !(rep.residual <= last_residual) && halvings < 10 && it < opt.max_iter) {
       ws.sol *= 0.5;  // back to the midpoint of the last step
       s.q += ws.sol.head(r);
@@ -183,12 +196,30 @@ StepReport step(const Model& model, GeneralizedAlphaWorkspace& ws, const General
   ws.lambda_prev = s.lambda;
   s.t += h;
 
-  // Predictor: unchanged true acceleration, the closest on smooth motion.
+  // Predictor: unchanged true acceleration, the closest on smooth motion. A state off the slow
+  // manifold of a stiff element (an NLP iterate with a strained beam) has a v̇ of 1e7 rad/s² in the
+  // beam's rotations, and that predictor puts them radians off, where Newton may converge to another
+  // root (a node turned by 2π: the shear and axial strains are periodic in θ). So a predictor whose
+  // residual exceeds kPredictorCheck (length units; smooth motion stays orders below) is compared
+  // with q_n, and Newton starts from the one with the smaller residual.
+  constexpr double kPredictorCheck = 1e-4;
   const double bh2 = p.beta * h * h;
   s.a = (ws.vdot_prev - p.alpha_m * ws.a_prev) / (1.0 - p.alpha_m);
   s.q = ws.q_prev + h * ws.v_prev + (h * h * (0.5 - p.beta)) * ws.a_prev + bh2 * s.a;
+  double residual = step_residual(model, ws, p, h, u_next, s);
+  if (!(residual <= kPredictorCheck * (1.0 + inf_norm(ws.q_prev)))) {
+    ws.sol.head(model.nq()) = s.q;  // the extrapolated predictor, kept in scratch
+    s.q = ws.q_prev;
+    const double at_prev = step_residual(model, ws, p, h, u_next, s);
+    if (at_prev <= residual || !std::isfinite(residual)) {
+      residual = at_prev;
+    } else {
+      s.q = ws.sol.head(model.nq());
+      residual = step_residual(model, ws, p, h, u_next, s);
+    }
+  }
   StepReport rep;
-  newton(model, ws, p, h, u_next, opt, s, tangent_at_solution, rep);
+  newton(model, ws, p, h, u_next, opt, s, tangent_at_solution, residual, rep);
   if (rep.converged) return rep;
   // A state off the slow manifold of a stiff element (an NLP iterate with a strained beam) has a v̇
   // of 1e7 rad/s² in the beam's rotations, and the scheme's v of such an unresolved mode grows to
@@ -198,7 +229,7 @@ StepReport step(const Model& model, GeneralizedAlphaWorkspace& ws, const General
   s.q = ws.q_prev;
   s.lambda = ws.lambda_prev;
   ++rep.iterations;
-  newton(model, ws, p, h, u_next, opt, s, tangent_at_solution, rep);
+  newton(model, ws, p, h, u_next, opt, s, tangent_at_solution, std::nan(""), rep);
   return rep;
 }
 
