@@ -14,7 +14,8 @@ from ._checks import positive_int
 from ._io import atomic_write, check_writable
 from .solution import Solution
 
-__all__ = ["plot_output_error", "plot_phase", "plot_inputs", "plot_summary", "save_plots"]
+__all__ = ["plot_output_error", "plot_phase", "plot_inputs", "plot_summary", "save_plots", "plot_link_shapes",
+           "plot_link_deformation"]
 
 
 def _axes(ax: Any, sol: Solution, size=(6.0, 4.0)):
@@ -124,6 +125,117 @@ def plot_summary(sol: Solution) -> Figure:
     plot_phase(sol, axes[1])
     plot_inputs(sol, axes[2])
     fig.suptitle(_settings_title(sol))
+    return fig
+
+
+def _chain_indices(sol: Solution, nodes: Any) -> np.ndarray:
+    """(n_nodes, 3) positions in q of (x, y, theta) of each node of the beam chain ``nodes`` (root to
+    tip); ValueError naming the node that lacks a free coordinate, or the argument where it is not a
+    list of at least two node names."""
+    if isinstance(nodes, str) or not hasattr(nodes, "__len__"):
+        raise TypeError(f"nodes must be a list of node names (root to tip), got {type(nodes).__name__}")
+    nodes = list(nodes)
+    if len(nodes) < 2:
+        raise ValueError(f"nodes must name at least two nodes of a beam chain (root and tip), got {nodes!r}")
+    for node in nodes:
+        if not isinstance(node, str):
+            raise TypeError(f"nodes: a node name must be a str, got {node!r}")
+    return np.array([[sol.model.index(node, axis) for axis in ("x", "y", "theta")] for node in nodes])
+
+
+def _chain_deformation(sol: Solution, idx: np.ndarray, q: np.ndarray):
+    """For configurations q (k, r): node positions P (k, n, 2), their rigid continuation R (k, n, 2)
+    (the root's position plus the reference arc length along the root's rotation: the chain clamped
+    to the root's tangent and undeformed) and the rotations relative to the root (k, n)."""
+    P = q[:, idx[:, :2]]
+    ref = sol.model.q_ref[idx[:, :2]]
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(ref, axis=0), axis=1))])
+    th0 = q[:, idx[0, 2]]
+    tangent = np.stack([np.cos(th0), np.sin(th0)], axis=1)
+    R = P[:, :1, :] + s[None, :, None] * tangent[:, None, :]
+    return P, R, q[:, idx[:, 2]] - th0[:, None]
+
+
+def plot_link_shapes(sol: Solution, nodes: Any, times: Any = None, ax: Any = None, scale: Optional[float] = None
+                     ) -> Figure:
+    """Snapshots of the mechanism with a flexible link: at each of ``times`` (default: 8 instants evenly
+    over [t0, tf], taken at the nearest dense step) the rest of the mechanism as the polyline through
+    the model's other nodes that have free x and y (in the model's order, ending at the link's root:
+    for flexible_cart_arms the cart's hinge, arm 1 and arm 2) and the link as the polyline of its
+    ``nodes`` (beam-chain node names, root to tip, each with free x, y, theta). The link's deformation,
+    its displacement from the rigid continuation of the root's tangent, is drawn magnified ``scale``
+    times (default: so that the largest deflection shows as 15 % of the link's length; stated in the
+    title), as the deflection of a slender link is invisible at the scale of the arm. The tip's path
+    over the whole motion is drawn thin. Lines: 2 per snapshot and 1 for the path.
+    """
+    idx = _chain_indices(sol, nodes)
+    fig, ax = _axes(ax, sol, size=(7.0, 5.0))
+    t = np.asarray(sol.t)
+    if times is None:
+        times = np.linspace(t[0], t[-1], 8)
+    times = np.atleast_1d(np.asarray(times, dtype=float))
+    if times.ndim != 1 or times.size == 0 or not np.all(np.isfinite(times)):
+        raise ValueError("times must be a non-empty list of finite instants")
+    if times.min() < t[0] - 1e-12 or times.max() > t[-1] + 1e-12:
+        raise ValueError(f"times must lie in [{t[0]:g}, {t[-1]:g}] (the solution's interval), got "
+                         f"[{times.min():g}, {times.max():g}]")
+    k = np.abs(t[None, :] - times[:, None]).argmin(axis=1)
+    P, R, _ = _chain_deformation(sol, idx, sol.q)
+    length = float(np.linalg.norm(np.diff(sol.model.q_ref[idx[:, :2]], axis=0), axis=1).sum())
+    if scale is None:
+        peak = float(np.abs(P - R).max())
+        scale = 1.0 if peak == 0.0 else max(1.0, 0.15 * length / peak)
+    scale = float(scale)
+    if not np.isfinite(scale) or scale <= 0.0:
+        raise ValueError(f"scale must be a finite number > 0, got {scale}")
+    chain = set(nodes)
+    others = [kw["name"] for kind, kw in sol.model.spec()["calls"]
+              if kind == "add_node" and kw["name"] not in chain and _has_free(sol.model, kw["name"], ("x", "y"))]
+    oidx = np.array([[sol.model.index(n, a) for a in ("x", "y")] for n in others], dtype=int).reshape(-1, 2)
+    colors = [f"C{i % 10}" for i in range(len(k))]
+    ax.plot(P[:, -1, 0], P[:, -1, 1], lw=0.6, color="0.6", label="tip path")
+    for j, (step, c) in enumerate(zip(k, colors)):
+        rigid = np.vstack([sol.q[step, oidx], P[step, :1]])
+        ax.plot(rigid[:, 0], rigid[:, 1], "o-", color=c, lw=1.5, ms=3, alpha=0.7)
+        link = R[step] + scale * (P[step] - R[step])
+        ax.plot(link[:, 0], link[:, 1], "-", color=c, lw=2.2, label=f"t = {t[step]:.2f} s")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"shapes (link deformation x{scale:.3g})")
+    ax.legend(fontsize="x-small", ncol=2)
+    ax.grid(True, alpha=0.3)
+    return fig
+
+
+def _has_free(model: Any, node: str, axes: tuple[str, ...]) -> bool:
+    try:
+        for axis in axes:
+            model.index(node, axis)
+    except ValueError:
+        return False
+    return True
+
+
+def plot_link_deformation(sol: Solution, nodes: Any, ax: Any = None) -> Figure:
+    """The deformation of a flexible link over time: the tip's deflection w [m], its displacement
+    normal to the clamped tangent at the root (the rigid continuation of the body it is welded to), on
+    ``ax``, and the tip rotation θ_tip − θ_root [rad] on a twin axis. ``nodes``: the beam chain's node
+    names, root to tip (each with free x, y, theta). Lines: 1 on ``ax``, 1 on the twin."""
+    idx = _chain_indices(sol, nodes)
+    fig, ax = _axes(ax, sol)
+    P, R, rot = _chain_deformation(sol, idx, sol.q)
+    th0 = sol.q[:, idx[0, 2]]
+    normal = np.stack([-np.sin(th0), np.cos(th0)], axis=1)
+    w = np.einsum("ij,ij->i", P[:, -1] - R[:, -1], normal)
+    ax.plot(sol.t, w, color="C0", lw=1.2, label="tip deflection w")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("tip deflection w [m]", color="C0")
+    twin = ax.twinx()
+    twin.plot(sol.t, rot[:, -1], color="C3", lw=1.2, label="tip rotation")
+    twin.set_ylabel(f"θ({nodes[-1]}) − θ({nodes[0]}) [rad]", color="C3")
+    ax.set_title("link deformation")
+    ax.grid(True, alpha=0.3)
     return fig
 
 

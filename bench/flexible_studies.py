@@ -1,0 +1,384 @@
+"""Studies of the flexible benchmark (flexible_cart_arms): zero dynamics and bending frequencies, the DMS
+solve, convergence in the element count, stable inversion against DMS, the stiffness an explicit RK4
+faces, an independent replay with a stiff integrator (Radau) and the energy balance, and the cost of one
+generalized-α step with sensitivities against nq. Results in docs/flexible.md.
+
+    python bench/flexible_studies.py [--quick] [--out docs]
+
+``--quick`` runs a smoke version (fewer element counts, shorter runs) in about a minute. The figures
+(docs/flexible_*.png) are written in both modes.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "2")
+
+import numpy as np
+import scipy.linalg as sla
+from scipy.integrate import solve_ivp
+
+import umdms
+from umdms import _core
+from umdms.examples.flexible_cart_arms import (flexible_cart_arms, flexible_cart_arms_data,
+                                               flexible_cart_arms_initial_configuration,
+                                               flexible_cart_arms_problem, link_beams, link_nodes, _section)
+from umdms.model import ModelBuilder, fixed
+
+IPOPT = {"tol": 1e-4}  # the overall tolerance; the constraint tolerance stays 1e-6 (see docs/flexible.md §2)
+REQUEST = _core.MASS | _core.FORCES | _core.CONSTRAINTS | _core.CONSTRAINT_RATE
+
+
+def header(title: str) -> None:
+    print(f"\n## {title}", flush=True)
+
+
+# ---------------------------------------------------------------------------------------------- helpers
+def deformation(model, q: np.ndarray) -> dict[str, np.ndarray]:
+    """Tip rotation θ_tip − θ_root and tip deflection w (normal to the root's tangent, i.e. relative to
+    the rigid continuation of arm 2) for configurations q (k, r)."""
+    nodes = link_nodes(model)
+    ix = [[model.index(n, a) for a in ("x", "y", "theta")] for n in (nodes[0], nodes[-1])]
+    length = flexible_cart_arms_data()["elastic_link"]["length"]
+    th0 = q[:, ix[0][2]]
+    d = q[:, ix[1][:2]] - q[:, ix[0][:2]]
+    w = -np.sin(th0) * d[:, 0] + np.cos(th0) * d[:, 1]
+    axial = np.cos(th0) * d[:, 0] + np.sin(th0) * d[:, 1] - length
+    return {"rotation": q[:, ix[1][2]] - th0, "deflection": w, "axial": axial}
+
+
+def strain_energy(model, Q: np.ndarray) -> np.ndarray:
+    U = _core.beam_strain_energy(model.core, link_beams(model), np.atleast_2d(Q))
+    return np.asarray(U[0] if isinstance(U, tuple) else U).ravel()
+
+
+def peaks(sol) -> dict[str, float]:
+    d = deformation(sol.model, sol.q)
+    out = {name: float(np.abs(sol.u[:, j]).max()) for j, name in enumerate(sol.model.input_names)}
+    out["rotation"] = float(np.abs(d["rotation"]).max())
+    out["deflection"] = float(np.abs(d["deflection"]).max())
+    out["U"] = float(strain_energy(sol.model, sol.q).max())
+    return out
+
+
+def rel(a: float, b: float) -> float:
+    return abs(a - b) / max(abs(b), 1e-300)
+
+
+def reduced_matrices(model, q: np.ndarray):
+    """Null-space basis N of B(q) and the reduced mass and stiffness NᵀMN, NᵀK_tN at rest (λ = 0)."""
+    ev = model.evaluate(q, what=("M", "Kt", "B"))
+    N = sla.null_space(ev.B)
+    return N, N.T @ ev.M @ N, N.T @ ev.Kt @ N
+
+
+class Index1:
+    """The index-1 form of the model: [M Bᵀ; B 0][q̈; λ] = [A u − g; −(∂(B q̇)/∂q) q̇ − 2a B q̇ − a² Φ]
+    (a = 0: plain index 1; a > 0: Baumgarte stabilization of the position and velocity constraints)."""
+
+    def __init__(self, model, baumgarte: float = 0.0):
+        self.model, self.a = model, baumgarte
+        self.data = model.new_data()
+        self.r, self.m = model.nq, model.n_constraints
+        self.A = np.asarray(model.A)
+        self.zr, self.zm = np.zeros(self.r), np.zeros(self.m)
+        self.K = np.zeros((self.r + self.m,) * 2)
+
+    def accel(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
+        d, r = self.data, self.r
+        _core.evaluate(self.model.core, d, q, v, self.zr, self.zm, t, REQUEST)
+        B = d.B
+        self.K[:r, :r] = d.M
+        self.K[:r, r:] = B.T
+        self.K[r:, :r] = B
+        rhs = np.concatenate([self.A @ u - d.g, -d.dBv_dq @ v - 2 * self.a * (B @ v) - self.a ** 2 * d.Phi])
+        return np.linalg.solve(self.K, rhs)[:r]
+
+
+# ---------------------------------------------------------------------------------------------- §1
+def clamped_strip_frequencies(elements: int) -> np.ndarray:
+    """Bending frequencies [rad/s] of the strip alone, clamped at a fixed base, with the tip payload
+    (generalized eigenproblem K_t x = ω² M x at the straight, unstressed configuration)."""
+    data = flexible_cart_arms_data()
+    link = data["elastic_link"]
+    b = ModelBuilder("clamped_strip")
+    b.add_node("root", x=fixed(0.0), y=fixed(0.0), theta=fixed(0.0))
+    nodes = b.mesh_beam("root", length=link["length"], elements=elements, **_section(link))
+    b.add_point_mass(nodes[-1], mass=link["payload"]["mass"])
+    m = b.build()
+    ev = m.evaluate(m.q_ref, what=("M", "Kt"))
+    return np.sqrt(np.abs(sla.eigh(ev.Kt, ev.M, eigvals_only=True)))
+
+
+def study_zero_dynamics(n: int) -> dict:
+    header(f"§1 zero dynamics and bending frequencies (n = {n})")
+    model = flexible_cart_arms(n)
+    q0 = flexible_cart_arms_initial_configuration(model)
+    poles = umdms.statics.zero_dynamics_poles(model, q0)
+    order = np.argsort(np.abs(poles))
+    print(f"zero-dynamics poles at the initial configuration ({len(poles)}), by modulus [1/s]:")
+    for p in poles[order][:8]:
+        print(f"  {p.real:+.6g} {p.imag:+.6g}j")
+    print(f"  ... largest |p| = {np.abs(poles).max():.4g}")
+    unstable = poles[poles.real > 1e-9 * np.abs(poles).max()]
+    print(f"poles with Re > 0: {len(unstable)}; smallest of them: "
+          + (f"{unstable[np.argmin(np.abs(unstable))]:.6g}" if len(unstable) else "none"))
+    imag = poles[np.abs(poles.real) <= 1e-9 * np.abs(poles).max()]
+    print(f"purely imaginary poles (|Re| <= 1e-9 max|p|): {len(imag)}: "
+          + ", ".join(f"{p.imag:+.6g}j" for p in imag[np.argsort(np.abs(imag))]))
+    freqs = {k: clamped_strip_frequencies(k)[:2] for k in (n, 16)}
+    for k, f in freqs.items():
+        print(f"clamped strip with payload, n = {k}: omega_1 = {f[0]:.4f} rad/s, omega_2 = {f[1]:.2f} rad/s")
+    N, Mz, Kz = reduced_matrices(model, q0)
+    w = np.sqrt(np.abs(sla.eigh(Kz, Mz, eigvals_only=True)))
+    print(f"linearized full model at q0 (constrained, inputs off): {len(w)} frequencies; lowest "
+          + ", ".join(f"{x:.4g}" for x in w[:6]) + f" rad/s; largest {w.max():.4g} rad/s "
+          f"(rigid modes, omega < 1: {int((w < 1.0).sum())})")
+    return {"poles": poles, "freqs": freqs, "omega_max": float(w.max()), "model_omegas": w}
+
+
+# ---------------------------------------------------------------------------------------------- §2
+def dms(n: int, damping: float = 0.0, N: int = 80, M: int = 5):
+    problem = flexible_cart_arms_problem(n, damping=damping)
+    t = time.perf_counter()
+    sol = umdms.solve_dms(problem, N=N, M=M, rho_inf=0.8, threads=2, ipopt_options=IPOPT, progress=False)
+    return problem, sol, time.perf_counter() - t
+
+
+def study_dms(n: int):
+    header(f"§2 DMS solve (n = {n}, N = 80, M = 5, rho_inf = 0.8, 2 threads, tol 1e-4, constr_viol_tol 1e-6)")
+    problem, sol, wall = dms(n)
+    err = sol.output_error()
+    p = peaks(sol)
+    print(f"success {sol.success} (status {sol.status}: {sol.message}); iterations {sol.iterations}; "
+          f"J = {sol.objective:.7g} J s; time {wall:.2f} s (solver-reported total {sol.timings.get('total', float('nan')):.2f} s)")
+    print(f"output error: nodes {err['nodes_max']:.3g} m, dense {err['dense_max']:.3g} m")
+    print(f"peak |inputs|: F {p['F']:.4g} N, T1 {p['T1']:.4g} N m, T2 {p['T2']:.4g} N m")
+    print(f"peak |tip rotation| {p['rotation']:.4g} rad, peak |tip deflection| {p['deflection']:.4g} m, "
+          f"peak strain energy {p['U']:.4g} J")
+    d = deformation(sol.model, sol.q)
+    print(f"at tf: tip rotation {d['rotation'][-1]:.3g} rad, deflection {d['deflection'][-1]:.3g} m; "
+          f"peak axial stretch {np.abs(d['axial']).max():.3g} m")
+    return problem, sol
+
+
+# ---------------------------------------------------------------------------------------------- §3
+def study_convergence(counts):
+    header(f"§3 convergence in the element count n = {list(counts)} (DMS, N = 80, M = 5)")
+    rows = []
+    for n in counts:
+        _, sol, wall = dms(n)
+        p = peaks(sol)
+        rows.append((n, sol, p, wall))
+        print(f"n = {n:2d} (r = {sol.model.nq}): success {sol.success}, {sol.iterations} it, {wall:.1f} s, "
+              f"J = {sol.objective:.6g}; F {p['F']:.5g}, T1 {p['T1']:.5g}, T2 {p['T2']:.5g}; rotation {p['rotation']:.5g} rad, "
+              f"deflection {p['deflection']:.5g} m, U {p['U']:.5g} J", flush=True)
+    keys = ["F", "T1", "T2", "rotation", "deflection", "U"]
+    print("relative change from n to 2n: " + ", ".join(keys))
+    for (n1, _, p1, _), (n2, _, p2, _) in zip(rows, rows[1:]):
+        print(f"  {n1:2d} -> {n2:2d}: " + ", ".join(f"{rel(p2[k], p1[k]):.2e}" for k in keys))
+    return rows
+
+
+# ---------------------------------------------------------------------------------------------- §4
+def study_stable_inversion(n: int, damping: float):
+    header(f"§4 stable inversion vs DMS on the damped model (n = {n}, damping {damping} s, h = 5 ms)")
+    model = flexible_cart_arms(n, damping=damping)
+    poles = umdms.statics.zero_dynamics_poles(model, flexible_cart_arms_initial_configuration(model))
+    print(f"damped zero dynamics: {int((poles.real > 0).sum())} unstable, {int((poles.real < 0).sum())} stable, "
+          f"min |Re p| = {np.abs(poles.real).min():.3g}")
+    problem = flexible_cart_arms_problem(n, damping=damping)
+    t = time.perf_counter()
+    si = umdms.solve_stable_inversion(problem, N=400, progress=False)
+    t_si = time.perf_counter() - t
+    _, sol, t_dms = dms(n, damping)
+    print(f"SI (N = 400): success {si.success} ({si.message}), {t_si:.1f} s, output error dense "
+          f"{si.output_error()['dense_max']:.3g} m")
+    print(f"DMS (N = 80, M = 5): success {sol.success}, {sol.iterations} it, {t_dms:.1f} s, output error dense "
+          f"{sol.output_error()['dense_max']:.3g} m")
+    ps, pd = peaks(si), peaks(sol)
+    for k in ("F", "T1", "T2", "rotation", "deflection", "U"):
+        print(f"  peak {k:10s}: SI {ps[k]:.5g}, DMS {pd[k]:.5g}, difference {100 * rel(pd[k], ps[k]):.2f} %")
+    if si.q.shape == sol.q.shape:
+        du = np.abs(si.u - sol.u).max(axis=0) / np.abs(si.u).max(axis=0)
+        dr = np.abs(deformation(model, si.q)["rotation"] - deformation(model, sol.q)["rotation"]).max()
+        print(f"  max |u_SI - u_DMS| / max|u_SI| over the grid: " + ", ".join(f"{x:.2e}" for x in du)
+              + f"; max |rotation difference| {dr:.3g} rad")
+        # where DMS and SI differ: the pre- and post-actuation phases that SI carries and DMS cannot
+        for lo, hi in ((0.0, 0.2), (0.2, 1.7), (1.7, 2.0)):
+            sel = (si.t >= lo - 1e-12) & (si.t <= hi + 1e-12)
+            d = np.abs(si.u[sel] - sol.u[sel]).max() / np.abs(si.u).max()
+            print(f"    on [{lo}, {hi}] s: max |u difference| / max|u_SI| = {d:.2e}; "
+                  f"max |T1_SI| there {np.abs(si.u[sel, 1]).max():.3g} N m")
+    return si, sol
+
+
+# ---------------------------------------------------------------------------------------------- §5
+def rk4_bounded(sys1: Index1, q0, v0, h: float, T: float, limit: float) -> bool:
+    u = np.zeros(sys1.model.n_inputs)
+    q, v = q0.copy(), v0.copy()
+    steps = int(np.ceil(T / h))
+    f = lambda q, v: sys1.accel(0.0, q, v, u)
+    for _ in range(steps):
+        a1 = f(q, v)
+        q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+        a2 = f(q2, v2)
+        q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+        a3 = f(q3, v3)
+        q4, v4 = q + h * v3, v + h * a3
+        a4 = f(q4, v4)
+        q = q + h / 6 * (v + 2 * v2 + 2 * v3 + v4)
+        v = v + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+        if not (np.all(np.isfinite(v)) and np.abs(v).max() < limit):
+            return False
+    return True
+
+
+def study_rk4(n: int, T: float, omega_max: float, bisections: int):
+    header(f"§5 stiffness: largest stable step of an explicit RK4 (index-1 form, n = {n}, {T} s free run)")
+    model = flexible_cart_arms(n)
+    q0 = flexible_cart_arms_initial_configuration(model)
+    N, _, _ = reduced_matrices(model, q0)
+    rng = np.random.default_rng(0)
+    v0 = N @ (1e-3 * rng.standard_normal(N.shape[1]))  # a small consistent velocity in every mode
+    sys1 = Index1(model)
+    limit = 1e3 * max(1.0, np.abs(v0).max())
+    est = 2.0 * np.sqrt(2.0) / omega_max  # RK4 reaches the imaginary axis to |h omega| = 2 sqrt 2
+    print(f"largest eigenfrequency of the linearized model {omega_max:.4g} rad/s; RK4 bound 2 sqrt2 / omega = {est:.4g} s")
+    lo, hi = 0.5 * est, 2.0 * est
+    t = time.perf_counter()
+    assert rk4_bounded(sys1, q0, v0, lo, T, limit), "RK4 unstable at half the linear bound"
+    assert not rk4_bounded(sys1, q0, v0, hi, T, limit), "RK4 stable at twice the linear bound"
+    for _ in range(bisections):
+        mid = np.sqrt(lo * hi)
+        if rk4_bounded(sys1, q0, v0, mid, T, limit):
+            lo = mid
+        else:
+            hi = mid
+    print(f"bisection ({bisections} steps, {time.perf_counter() - t:.0f} s): bounded at h = {lo:.4g} s, "
+          f"unbounded at h = {hi:.4g} s (ratio to the linear bound {lo / est:.3f})")
+    print(f"generalized-alpha h = 5 ms is {5e-3 / lo:.3g} times larger; {T} s needs {int(np.ceil(T / lo))} RK4 steps, "
+          f"the 2 s task {int(np.ceil(2.0 / lo))} steps ({4 * int(np.ceil(2.0 / lo))} evaluations) against 400")
+    return lo, est
+
+
+# ---------------------------------------------------------------------------------------------- §6
+def study_replay(sol, problem, baumgarte: float, rtol: float, atol: float):
+    header(f"§6 independent replay: scipy Radau (rtol {rtol:g}, atol {atol:g}), index-1 form, Baumgarte a = {baumgarte:g} 1/s")
+    model = sol.model
+    r = model.nq
+    sys1 = Index1(model, baumgarte)
+    tn, un = sol.t_nodes, sol.u_nodes
+    A = np.asarray(model.A)
+
+    def u_of(t):
+        return np.array([np.interp(t, tn, un[:, j]) for j in range(un.shape[1])])
+
+    def rhs(t, x):
+        q, v = x[:r], x[r:2 * r]
+        u = u_of(t)
+        a = sys1.accel(t, q, v, u)
+        return np.concatenate([v, a, [u @ (A.T @ v)]])
+
+    x0 = np.concatenate([sol.q_nodes[0], sol.v_nodes[0], [0.0]])
+    tw = time.perf_counter()
+    res = solve_ivp(rhs, (tn[0], tn[-1]), x0, method="Radau", rtol=rtol, atol=atol, dense_output=True)
+    wall = time.perf_counter() - tw
+    print(f"Radau: {res.message} ({res.nfev} evaluations, {res.njev} Jacobians, {res.nlu} LU, {len(res.t)} steps, {wall:.0f} s)")
+    t = np.linspace(tn[0], tn[-1], 2001)
+    X = res.sol(t)
+    Q, V, W = X[:r].T, X[r:2 * r].T, X[2 * r]
+    Y = _core.outputs(model.core, Q)
+    Yd = problem.trajectory.evaluate(t)[0]
+    e = np.abs(Y - Yd)
+    print(f"tracking error max |y - y_d| over [0, 2] s: x {e[:, 0].max():.3g} m, tip {np.hypot(e[:, 1], e[:, 2]).max():.3g} m "
+          f"(at t = {t[np.hypot(e[:, 1], e[:, 2]).argmax()]:.3f} s); at the end of the motion (t = 1.7 s) "
+          f"{np.hypot(*e[np.searchsorted(t, 1.7), 1:]):.3g} m")
+    drift = np.array([np.abs(model.evaluate(q, what=("Phi",)).Phi).max() for q in Q[::20]])
+    vdrift = np.array([np.abs(model.evaluate(q, what=("B",)).B @ v).max() for q, v in zip(Q[::20], V[::20])])
+    print(f"constraint drift: max |Phi| {drift.max():.3g} m, max |B v| {vdrift.max():.3g} m/s")
+    # dense DMS trajectory against the replay
+    Yg = _core.outputs(model.core, np.asarray(res.sol(sol.t)[:r].T))
+    print(f"replay vs DMS dense outputs: max difference {np.abs(Yg - sol.y).max():.3g} m")
+    # energy balance: W(t) = ∫ uᵀ Aᵀ q̇ dt against ΔT + ΔU
+    T = np.array([0.5 * v @ model.evaluate(q, what=("M",)).M @ v for q, v in zip(Q, V)])
+    U = strain_energy(model, Q)
+    bal = W - (T + U - T[0] - U[0])
+    print(f"energy balance on the replay: max |W - (dT + dU)| = {np.abs(bal).max():.3g} J against max W {np.abs(W).max():.4g} J, "
+          f"max T {T.max():.4g} J, max U {U.max():.4g} J (W(tf) = {W[-1]:.5g} J, T(tf) + U(tf) = {T[-1] + U[-1]:.5g} J)")
+    # the same balance along the DMS dense trajectory (generalized-alpha, rho_inf = 0.8: numerical dissipation)
+    Td = np.array([0.5 * v @ model.evaluate(q, what=("M",)).M @ v for q, v in zip(sol.q, sol.v)])
+    Ud = strain_energy(model, sol.q)
+    P = np.einsum("ij,ij->i", sol.u, sol.v @ A)
+    Wd = np.concatenate([[0.0], np.cumsum(0.5 * (P[1:] + P[:-1]) * np.diff(sol.t))])
+    bald = Wd - (Td + Ud - Td[0] - Ud[0])
+    print(f"energy balance on the DMS dense trajectory (trapezoidal power): max |W - (dT + dU)| = {np.abs(bald).max():.3g} J")
+    return {"error": e, "drift": drift.max(), "balance": np.abs(bal).max()}
+
+
+# ---------------------------------------------------------------------------------------------- §7
+def study_step_cost(counts, repeats: int):
+    header(f"§7 cost of one generalized-alpha step with sensitivities against nq (interval_map, M = 5, h = 5 ms)")
+    rows = []
+    for n in counts:
+        model = flexible_cart_arms(n)
+        q0 = flexible_cart_arms_initial_configuration(model)
+        v0 = np.zeros(model.nq)
+        u0, u1 = np.array([10.0, 10.0, 5.0]), np.array([12.0, 8.0, 4.0])
+        times = {}
+        for sens in (True, False):
+            ts = []
+            for _ in range(repeats):
+                t = time.perf_counter()
+                im = umdms.interval_map(model, q0, v0, u0, u1, 0.0, 5e-3, 5, sensitivities=sens)
+                ts.append((time.perf_counter() - t) / 5)
+            times[sens] = float(np.median(ts))
+        rows.append((n, model.nq, times[True], times[False], im.newton_iterations))
+        print(f"n = {n:2d}, nq = {model.nq:3d}: {1e6 * times[True]:9.1f} us/step with sensitivities, "
+              f"{1e6 * times[False]:8.1f} us without ({im.newton_iterations} Newton iterations in 5 steps)", flush=True)
+    nq = np.array([r[1] for r in rows], float)
+    ts = np.array([r[2] for r in rows])
+    slope = np.polyfit(np.log(nq[-3:]), np.log(ts[-3:]), 1)[0]
+    print(f"log-log slope of the time with sensitivities over the largest three nq: {slope:.2f} "
+          f"(3 for dense O(nq^3) algebra); per pair: "
+          + ", ".join(f"{np.log(ts[i + 1] / ts[i]) / np.log(nq[i + 1] / nq[i]):.2f}" for i in range(len(ts) - 1)))
+    return rows
+
+
+# ---------------------------------------------------------------------------------------------- plots
+def save_figures(sol, out: Path) -> None:
+    from umdms import plots
+    nodes = link_nodes(sol.model)
+    plots.plot_link_shapes(sol, nodes).savefig(out / "flexible_shapes.png", dpi=120)
+    plots.plot_link_deformation(sol, nodes).savefig(out / "flexible_deformation.png", dpi=120)
+    written = plots.save_plots(sol, out, prefix="flexible")
+    print("figures: " + ", ".join(str(p) for p in [out / "flexible_shapes.png", out / "flexible_deformation.png", *written]))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="a smoke version: fewer element counts, shorter runs")
+    ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "docs"), help="folder of the figures")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    print(f"umdms {umdms.__version__}, numpy {np.__version__}, python {sys.version.split()[0]}; "
+          f"{'quick' if args.quick else 'full'} run; OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS')}")
+    t_all = time.perf_counter()
+    zd = study_zero_dynamics(8)
+    problem, sol = study_dms(8)
+    save_figures(sol, out)
+    study_convergence((2, 4) if args.quick else (2, 4, 8, 16))
+    study_stable_inversion(8, 1e-4)
+    study_rk4(8, 0.002 if args.quick else 0.05, zd["omega_max"], 3 if args.quick else 7)
+    study_replay(sol, problem, baumgarte=20.0, rtol=1e-6 if args.quick else 1e-10, atol=1e-8 if args.quick else 1e-12)
+    study_step_cost((2, 4, 8) if args.quick else (2, 4, 8, 16, 32), 5 if args.quick else 21)
+    print(f"\ntotal {time.perf_counter() - t_all:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
