@@ -30,6 +30,7 @@ from umdms.examples.flexible_cart_arms import (flexible_cart_arms, flexible_cart
 from umdms.model import ModelBuilder, fixed
 
 IPOPT = {"tol": 1e-4}  # the overall tolerance; the constraint tolerance stays 1e-6 (see docs/flexible.md §2)
+MAX_ITER = 300  # n = 2 and the damped model need more than the default 100 iterations at tol 1e-4
 REQUEST = _core.MASS | _core.FORCES | _core.CONSTRAINTS | _core.CONSTRAINT_RATE
 
 
@@ -145,12 +146,14 @@ def study_zero_dynamics(n: int) -> dict:
 def dms(n: int, damping: float = 0.0, N: int = 80, M: int = 5):
     problem = flexible_cart_arms_problem(n, damping=damping)
     t = time.perf_counter()
-    sol = umdms.solve_dms(problem, N=N, M=M, rho_inf=0.8, threads=2, ipopt_options=IPOPT, progress=False)
+    sol = umdms.solve_dms(problem, N=N, M=M, rho_inf=0.8, threads=2, ipopt_options=IPOPT, progress=False,
+                          max_iter=MAX_ITER)
     return problem, sol, time.perf_counter() - t
 
 
 def study_dms(n: int):
-    header(f"§2 DMS solve (n = {n}, N = 80, M = 5, rho_inf = 0.8, 2 threads, tol 1e-4, constr_viol_tol 1e-6)")
+    header(f"§2 DMS solve (n = {n}, N = 80, M = 5, rho_inf = 0.8, 2 threads, tol 1e-4, constr_viol_tol 1e-6, "
+           f"max_iter {MAX_ITER})")
     problem, sol, wall = dms(n)
     err = sol.output_error()
     p = peaks(sol)
@@ -267,7 +270,7 @@ def study_rk4(n: int, T: float, omega_max: float, bisections: int):
 
 
 # ---------------------------------------------------------------------------------------------- §6
-def study_replay(sol, problem, baumgarte: float, rtol: float, atol: float):
+def study_replay(sol, problem, baumgarte: float, rtol: float, atol: float, budget: float = 300.0):
     header(f"§6 independent replay: scipy Radau (rtol {rtol:g}, atol {atol:g}), index-1 form, Baumgarte a = {baumgarte:g} 1/s")
     model = sol.model
     r = model.nq
@@ -278,7 +281,11 @@ def study_replay(sol, problem, baumgarte: float, rtol: float, atol: float):
     def u_of(t):
         return np.array([np.interp(t, tn, un[:, j]) for j in range(un.shape[1])])
 
+    deadline = time.perf_counter() + budget
+
     def rhs(t, x):
+        if time.perf_counter() > deadline:
+            raise TimeoutError(f"Radau stopped at t = {t:.4f} s after the {budget:.0f} s budget")
         q, v = x[:r], x[r:2 * r]
         u = u_of(t)
         a = sys1.accel(t, q, v, u)
@@ -286,7 +293,11 @@ def study_replay(sol, problem, baumgarte: float, rtol: float, atol: float):
 
     x0 = np.concatenate([sol.q_nodes[0], sol.v_nodes[0], [0.0]])
     tw = time.perf_counter()
-    res = solve_ivp(rhs, (tn[0], tn[-1]), x0, method="Radau", rtol=rtol, atol=atol, dense_output=True)
+    try:
+        res = solve_ivp(rhs, (tn[0], tn[-1]), x0, method="Radau", rtol=rtol, atol=atol, dense_output=True)
+    except TimeoutError as exc:
+        print(f"Radau: {exc}")
+        return None
     wall = time.perf_counter() - tw
     print(f"Radau: {res.message} ({res.nfev} evaluations, {res.njev} Jacobians, {res.nlu} LU, {len(res.t)} steps, {wall:.0f} s)")
     t = np.linspace(tn[0], tn[-1], 2001)
@@ -372,7 +383,10 @@ def main(argv=None) -> int:
     problem, sol = study_dms(8)
     save_figures(sol, out)
     study_convergence((2, 4) if args.quick else (2, 4, 8, 16))
-    study_stable_inversion(8, 1e-4)
+    try:
+        study_stable_inversion(8, 1e-4)
+    except ValueError as exc:
+        print(f"stable inversion refused: {exc}")
     study_rk4(8, 0.002 if args.quick else 0.05, zd["omega_max"], 3 if args.quick else 7)
     study_replay(sol, problem, baumgarte=20.0, rtol=1e-6 if args.quick else 1e-10, atol=1e-8 if args.quick else 1e-12)
     study_step_cost((2, 4, 8) if args.quick else (2, 4, 8, 16, 32), 5 if args.quick else 21)
