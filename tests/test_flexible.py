@@ -11,7 +11,7 @@ import pytest
 
 import umdms
 from umdms import _core
-from umdms.cli import main
+from umdms.cli import FLEXIBLE_OPTIONS, main
 from umdms.examples import (flexible_cart_arms, flexible_cart_arms_data, flexible_cart_arms_initial_configuration,
                             flexible_cart_arms_problem)
 from umdms.examples.flexible_cart_arms import link_beams, link_nodes, tip_rotation
@@ -115,3 +115,27 @@ def test_bad_arguments():
         model = flexible_cart_arms(2)
         clamped_frequencies(model, ["link", "nowhere"])
 
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n", [4, 8])
+def test_dms_solves_the_flexible_benchmark_and_a_finer_replay_tracks_the_path(n):
+    """DMS from the rigid-motion guess (N = 80, M = 5, ρ∞ = 0.8; the CLI's optimality tolerance, the
+    constraints at 1e-6): the outputs at the nodes to rounding; the strip starts and ends near rest
+    (its strain energy at t0 and tf below 1 % of the peak); a replay of the inputs with 4 times smaller
+    steps, which shares no node values with the NLP, keeps the tip within 1e-4 m of y_d."""
+    problem = flexible_cart_arms_problem(n)
+    model = problem.model
+    sol = umdms.solve_dms(problem, N=80, M=5, rho_inf=0.8, threads=2, progress=False, ipopt_options=FLEXIBLE_OPTIONS)
+    assert sol.success, sol.message
+    err = sol.output_error()
+    assert err["nodes_max"] < 1e-9 and err["dense_max"] < 1e-4
+    U, _ = _core.beam_strain_energy(model.core, link_beams(model), sol.q)
+    assert U[0] < 1e-2 * U.max() and U[-1] < 1e-2 * U.max()
+    steps = 80 * 5 * 4
+    t = np.linspace(problem.t0, problem.tf, steps + 1)
+    u = np.array([np.interp(t, sol.t_nodes, sol.u_nodes[:, j]) for j in range(3)]).T
+    replay = umdms.simulate(model, sol.q_nodes[0], sol.v_nodes[0], problem.t0, problem.tf,
+                            (problem.tf - problem.t0) / steps, u)
+    assert np.max(np.abs(_core.outputs(model.core, replay.q) - problem.trajectory(t))) < 1e-4
+    assert np.max(np.abs(sol.u_nodes[:, 0])) > 10.0  # the motion needs the inputs (the rigid guess has none)
