@@ -171,7 +171,7 @@ def test_quick_start_solve_prints_what_the_readme_shows(tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
     printed = done.stdout.splitlines()
     rows = lambda lines: [line.split()[:2] for line in lines if re.match(r"^\s+\d+\s", line)]
-    assert rows(printed) == rows(shown.splitlines()) and len(rows(printed)) == 4  # iteration, objective
+    assert rows(printed) == rows(shown.splitlines()) and len(rows(printed)) == 5  # iteration, objective
     untimed = lambda line: re.sub(r"\d+\.\d+ s\b", "", line)
     line = lambda lines, start: next(x for x in lines if x.startswith(start))
     for start in ("umdms DMS: success", "max |beta|", "wrote"):

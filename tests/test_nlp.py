@@ -106,12 +106,15 @@ def test_an_empty_limited_memory_history_is_refused_instead_of_crashing():
 
 def test_ipopt_itself_still_crashes_with_an_empty_history():
     """The reason for the refusal above: the same solve with the check bypassed kills the process. Should
-    a new Ipopt build survive it, this fails and the refusal in umdms._ipopt_options.CRASHING can go."""
+    a new Ipopt build survive it, this fails and the refusal in umdms._ipopt_options.CRASHING can go.
+    The crash is in the restoration phase: start_with_resto enters it at once, so that whether this
+    solve's own iterates would lead there (they did before the implicit second-order start, and no
+    longer do) does not decide the test."""
     proc = _run(PENDULUM + textwrap.dedent("""
         from umdms import _ipopt_options
         _ipopt_options.CRASHING.clear()
         sol = umdms.solve_dms(problem, N=5, M=1, nlp_solver="ipopt", progress=False,
-                              ipopt_options={"limited_memory_max_history": 0})
+                              ipopt_options={"limited_memory_max_history": 0, "start_with_resto": "yes"})
         print("survived", sol.status, sol.message)
     """))
     assert proc.returncode < 0, (proc.returncode, proc.stdout[-2000:])

@@ -290,12 +290,12 @@ def test_sqp_and_ipopt_take_the_same_iterates_on_the_benchmark(monkeypatch):
 def test_a_feasible_iterate_is_also_tested_with_its_least_squares_multipliers(monkeypatch):
     """Where an iterate passes the primal tests but not the dual one with the QP's multipliers, the SQP
     tests it again with least-squares multipliers, which stay out of the iteration: the iterates are
-    Ipopt's, and the solve stops where they certify the tolerance (N = 40, M = 5: before Ipopt's own
-    test), at the same solution to the tolerance."""
-    ours = umdms.solve_dms(PROBLEM, N=40, M=5, threads=2, tol=1e-6, progress=False, nlp_solver="sqp")
-    ipopt = umdms.solve_dms(PROBLEM, N=40, M=5, threads=2, tol=1e-6, progress=False, nlp_solver="ipopt")
+    Ipopt's, and the solve stops where they certify the tolerance (N = 40, M = 5, ρ∞ = 0.5: after 3
+    iterations, before Ipopt's own test at 4), at the same solution to the tolerance."""
+    ours = umdms.solve_dms(PROBLEM, N=40, M=5, rho_inf=0.5, threads=2, tol=1e-6, progress=False, nlp_solver="sqp")
+    ipopt = umdms.solve_dms(PROBLEM, N=40, M=5, rho_inf=0.5, threads=2, tol=1e-6, progress=False, nlp_solver="ipopt")
     monkeypatch.setitem(_sqp.DEFAULTS, "least_squares_test", 0)
-    plain = umdms.solve_dms(PROBLEM, N=40, M=5, threads=2, tol=1e-6, progress=False, nlp_solver="sqp")
+    plain = umdms.solve_dms(PROBLEM, N=40, M=5, rho_inf=0.5, threads=2, tol=1e-6, progress=False, nlp_solver="sqp")
     assert ours.success and ipopt.success and plain.success
     assert plain.iterations == ipopt.iterations > ours.iterations  # Ipopt's iterates, certified sooner
     k = ours.iterations

@@ -19,7 +19,7 @@ unscaled ‖c‖∞ ≤ constr_viol_tol and ‖∇ₓL‖∞ ≤ dual_inf_tol. T
 violation and dual infeasibility, as from Ipopt. One test is ours (``least_squares_test``, on by
 default): an iterate that passes the primal tests but not the dual one is tested again with its
 least-squares multipliers, which do not enter the iteration; it can only stop a solve earlier than
-Ipopt would (N = 80, M = 5: after 3 iterations instead of 4). Ipopt's acceptable stop (status 1: 15 iterates in a
+Ipopt would (N = 40, M = 5, ρ∞ = 0.5: after 3 iterations instead of 4). Ipopt's acceptable stop (status 1: 15 iterates in a
 row within the acceptable tolerances), its reset of the memory after 2 skipped updates and its
 divergence test are here too.
 
