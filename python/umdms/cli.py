@@ -135,11 +135,9 @@ def _flexible_plot_paths(out: Path) -> list[Path]:
 
 
 def _save_flexible_plots(sol, out: Path) -> list[Path]:
-    """Snapshots of the arm and its deformation over time, where umdms.plots has them."""
+    """Snapshots of the arm and its deformation over time."""
     from . import plots
     from .examples.flexible_cart_arms import link_nodes
-    if not hasattr(plots, "plot_link_shapes"):
-        return []
     nodes = link_nodes(sol.model)
     figs = {"shapes.png": plots.plot_link_shapes(sol, nodes), "deformation.png": plots.plot_link_deformation(sol, nodes)}
     return [atomic_write(out / name, lambda fh, fig=fig: fig.savefig(fh, format="png", dpi=120))
