@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +23,9 @@ SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "benchmark" / "
 
 
 def test_the_shipped_definition_is_the_shared_one():
+    """As for cart_three_arms: a user's clone has no ../shared, CI always has it beside the checkout."""
     if not SHARED.exists():
+        assert not os.environ.get("CI"), f"CI runs with ../shared beside the checkout: {SHARED} is missing"
         pytest.skip("../shared/benchmark is not beside this checkout")
     assert flexible_cart_arms_data() == json.loads(SHARED.read_text())
 
