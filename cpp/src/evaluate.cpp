@@ -179,7 +179,7 @@ struct BeamStrains {
 inline LVec<3> beam_stiffness(const Beam& b) { return LVec<3>(b.EA, b.GA, b.EI); }
 
 void contribute(const Beam& b, const State& s, ModelData& d, unsigned req) {
-  const Local<6> L({b.ax, b.ay, b.atheta, b.bx, b.by, b.btheta}, s.q, s.v, s.a);
+  const Local<6> L(b.coords(), s.q, s.v, s.a);
   if (req & kMass) {  // consistent: (L/6)[2 1; 1 2] per coordinate pair, with ρA for x, y and ρI for θ
     LMat<6, 6> Me = LMat<6, 6>::Zero();
     for (int i = 0; i < 3; ++i) {
@@ -240,7 +240,7 @@ void contribute(const RigidOffset& c, const State& s, ModelData& d, unsigned req
 
 void contribute(const Weld& c, const State& s, ModelData& d, unsigned req) {
   // The translation rows are those of a rigid offset with b on a; the last row is θb − θa − angle.
-  const Local<6> L({c.ax, c.ay, c.atheta, c.bx, c.by, c.btheta}, s.q, s.v, s.v);
+  const Local<6> L(c.coords(), s.q, s.v, s.v);
   const Vec2 Rc = rotation(L.q[2]) * c.offset;
   if (req & kConstraints) {
     d.Phi.segment<2>(c.row) = L.q.segment<2>(3) - L.q.head<2>() - Rc;
@@ -368,7 +368,7 @@ double beam_strain_energy(const Model& model, const std::vector<int>& beams, con
   double U = 0.0;
   for (int k : beams) {
     const Beam& b = items[k];
-    const Local<6> L({b.ax, b.ay, b.atheta, b.bx, b.by, b.btheta}, q, q, q);
+    const Local<6> L(b.coords(), q, q, q);
     const BeamStrains st(b, L.q, false);
     const LVec<3> Ce = beam_stiffness(b).cwiseProduct(st.e);
     U += 0.5 * b.length * st.e.dot(Ce);

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <tuple>
 #include <utility>
 #include <vector>
@@ -120,6 +121,16 @@ struct TranslationalSpring {  // force along the line a→b: k (l − l0) + d l�
   }
 };
 
+// Two nodes with x, y, theta each, a then b: the coordinates of a beam element and of a weld.
+struct TwoFrames {
+  Coord ax, ay, atheta, bx, by, btheta;
+  std::array<Coord, 6> coords() const { return {ax, ay, atheta, bx, by, btheta}; }
+  template <class V, class S>
+  static void frame_fields(V& v, S& s) {
+    v("ax", s.ax), v("ay", s.ay), v("atheta", s.atheta), v("bx", s.bx), v("by", s.by), v("btheta", s.btheta);
+  }
+};
+
 // Geometrically exact (Reissner/Simo) planar beam between nodes a and b, each with x, y, theta
 // (docs/theory.md §1.4). Linear interpolation of positions and rotations, strains at the midpoint
 // (one-point reduced integration, free of shear locking): axial ε = t·d − 1, shear γ = n·d and
@@ -127,18 +138,17 @@ struct TranslationalSpring {  // force along the line a→b: k (l − l0) + d l�
 // θ̄ = (θa + θb)/2. Stress resultants C (e + damping ė) with C = diag(EA, GA, EI): damping is the
 // stiffness-proportional Rayleigh coefficient [s]. The node rotation is the cross-section's angle,
 // so the beam is stress-free when straight with θa = θb = its direction. Consistent, constant mass.
-struct Beam {
+struct Beam : TwoFrames {
   static constexpr const char* name = "beam";
   static constexpr Role role = Role::element;
-  Coord ax, ay, atheta, bx, by, btheta;
   double length = 0.0;            // reference (stress-free) length L
   double EA = 0.0, GA = 0.0, EI = 0.0;  // axial, shear (with its correction factor), bending stiffness
   double rhoA = 0.0, rhoI = 0.0;  // mass and rotary inertia per length
   double damping = 0.0;
   template <class V, class S>
   static void fields(V& v, S& s) {
-    v("ax", s.ax), v("ay", s.ay), v("atheta", s.atheta), v("bx", s.bx), v("by", s.by), v("btheta", s.btheta),
-        v("length", s.length, Check::positive), v("EA", s.EA, Check::positive), v("GA", s.GA, Check::positive),
+    frame_fields(v, s);
+    v("length", s.length, Check::positive), v("EA", s.EA, Check::positive), v("GA", s.GA, Check::positive),
         v("EI", s.EI, Check::positive), v("rhoA", s.rhoA, Check::nonnegative),
         v("rhoI", s.rhoI, Check::nonnegative), v("damping", s.damping, Check::nonnegative);
   }
@@ -157,18 +167,17 @@ struct RigidOffset {  // translation node t fixed to rotation node r at body-fra
     v("tx", s.tx), v("ty", s.ty), v("rx", s.rx), v("ry", s.ry), v("rtheta", s.rtheta), v("offset", s.offset);
   }
 };
-struct Weld {  // node b rigidly fixed to rotation node a: p_b = p_a + R(θa) offset, θb = θa + angle
+struct Weld : TwoFrames {  // node b rigidly fixed to rotation node a: p_b = p_a + R(θa) offset, θb = θa + angle
   static constexpr const char* name = "weld";
   static constexpr Role role = Role::constraint;
   static constexpr int rows = 3;
-  Coord ax, ay, atheta, bx, by, btheta;
   Vec2 offset = Vec2::Zero();  // in a's body frame
   double angle = 0.0;
   int row = -1;
   template <class V, class S>
   static void fields(V& v, S& s) {
-    v("ax", s.ax), v("ay", s.ay), v("atheta", s.atheta), v("bx", s.bx), v("by", s.by), v("btheta", s.btheta),
-        v("offset", s.offset), v("angle", s.angle);
+    frame_fields(v, s);
+    v("offset", s.offset), v("angle", s.angle);
   }
 };
 struct Hinge {  // two nodes share their translation
