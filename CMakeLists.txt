@@ -32,6 +32,7 @@ set(UMDMS_CORE_SOURCES
   cpp/src/model_io.cpp
   cpp/src/evaluate.cpp
   cpp/src/statics.cpp
+  cpp/src/step_matrix.cpp
   cpp/src/generalized_alpha.cpp
   cpp/src/sensitivity.cpp
   cpp/src/integrator.cpp

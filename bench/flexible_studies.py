@@ -99,6 +99,27 @@ class Index1:
         rhs = np.concatenate([self.A @ u - d.g, -d.dBv_dq @ v - 2 * self.a * (B @ v) - self.a ** 2 * d.Phi])
         return np.linalg.solve(self.K, rhs)[:r]
 
+    def jacobian(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(∂q̈/∂q, ∂q̈/∂v) of accel(): the index-1 system differentiated with the model's tangents at the
+        solution (K_t, C_t include M'q̈ and B'ᵀλ; ∂(B q̈)/∂q is the rate kernel with q̈ in v's place)."""
+        d, r = self.data, self.r
+        _core.evaluate(self.model.core, d, q, v, self.zr, self.zm, t, REQUEST)
+        self.K[:r, :r] = d.M
+        self.K[:r, r:] = d.B.T
+        self.K[r:, :r] = d.B
+        rhs = np.concatenate([self.A @ u - d.g, -d.dBv_dq @ v - 2 * self.a * (d.B @ v) - self.a ** 2 * d.Phi])
+        z = np.linalg.solve(self.K, rhs)
+        a, lam = z[:r], z[r:]
+        _core.evaluate(self.model.core, d, q, a, self.zr, lam, t, _core.CONSTRAINT_RATE)
+        dBa_dq = d.dBv_dq
+        _core.evaluate(self.model.core, d, q, v, a, lam, t, REQUEST | _core.TANGENT)
+        D = d.dBv_dq
+        Gq = dBa_dq + d.dHv_dq + 2 * self.a * D + self.a ** 2 * d.B
+        Gv = 2 * D + 2 * self.a * d.B
+        rq = -np.vstack([d.Kt, Gq])
+        rv = -np.vstack([d.Ct, Gv])
+        return np.linalg.solve(self.K, rq)[:r], np.linalg.solve(self.K, rv)[:r]
+
 
 # ---------------------------------------------------------------------------------------------- §1
 def clamped_strip_frequencies(elements: int) -> np.ndarray:
@@ -291,10 +312,20 @@ def study_replay(sol, problem, baumgarte: float, rtol: float, atol: float, budge
         a = sys1.accel(t, q, v, u)
         return np.concatenate([v, a, [u @ (A.T @ v)]])
 
+    def jac(t, x):
+        q, v = x[:r], x[r:2 * r]
+        u = u_of(t)
+        Jq, Jv = sys1.jacobian(t, q, v, u)
+        J = np.zeros((2 * r + 1, 2 * r + 1))
+        J[:r, r:2 * r] = np.eye(r)
+        J[r:2 * r, :r], J[r:2 * r, r:2 * r] = Jq, Jv
+        J[2 * r, r:2 * r] = A @ u
+        return J
+
     x0 = np.concatenate([sol.q_nodes[0], sol.v_nodes[0], [0.0]])
     tw = time.perf_counter()
     try:
-        res = solve_ivp(rhs, (tn[0], tn[-1]), x0, method="Radau", rtol=rtol, atol=atol, dense_output=True)
+        res = solve_ivp(rhs, (tn[0], tn[-1]), x0, method="Radau", rtol=rtol, atol=atol, dense_output=True, jac=jac)
     except TimeoutError as exc:
         print(f"Radau: {exc}")
         return None
@@ -333,30 +364,34 @@ def study_replay(sol, problem, baumgarte: float, rtol: float, atol: float, budge
 
 # ---------------------------------------------------------------------------------------------- §7
 def study_step_cost(counts, repeats: int):
-    header(f"§7 cost of one generalized-alpha step with sensitivities against nq (interval_map, M = 5, h = 5 ms)")
+    header(f"§7 cost of one generalized-alpha step with sensitivities against nq (interval_map, M = 5, h = 5 ms), "
+           "dense and sparse LU of the step")
     rows = []
     for n in counts:
         model = flexible_cart_arms(n)
         q0 = flexible_cart_arms_initial_configuration(model)
         v0 = np.zeros(model.nq)
         u0, u1 = np.array([10.0, 10.0, 5.0]), np.array([12.0, 8.0, 4.0])
+        density, preferred = _core.step_matrix_pattern(model.core)
         times = {}
-        for sens in (True, False):
-            ts = []
-            for _ in range(repeats):
-                t = time.perf_counter()
-                im = umdms.interval_map(model, q0, v0, u0, u1, 0.0, 5e-3, 5, sensitivities=sens)
-                ts.append((time.perf_counter() - t) / 5)
-            times[sens] = float(np.median(ts))
-        rows.append((n, model.nq, times[True], times[False], im.newton_iterations))
-        print(f"n = {n:2d}, nq = {model.nq:3d}: {1e6 * times[True]:9.1f} us/step with sensitivities, "
-              f"{1e6 * times[False]:8.1f} us without ({im.newton_iterations} Newton iterations in 5 steps)", flush=True)
+        for la in ("dense", "sparse"):
+            for sens in (True, False):
+                ts = []
+                for _ in range(repeats):
+                    t = time.perf_counter()
+                    im = umdms.interval_map(model, q0, v0, u0, u1, 0.0, 5e-3, 5, sensitivities=sens, linear_algebra=la)
+                    ts.append((time.perf_counter() - t) / 5)
+                times[la, sens] = float(np.median(ts))
+        rows.append((n, model.nq, times))
+        print(f"n = {n:2d}, nq = {model.nq:3d} (density {density:.3f}, auto: {'sparse' if preferred else 'dense'}): "
+              f"with sensitivities {1e6 * times['dense', True]:8.1f} us dense, {1e6 * times['sparse', True]:8.1f} us sparse "
+              f"({times['dense', True] / times['sparse', True]:.2f}x); without {1e6 * times['dense', False]:7.1f} / "
+              f"{1e6 * times['sparse', False]:7.1f} us ({im.newton_iterations} Newton iterations in 5 steps)", flush=True)
     nq = np.array([r[1] for r in rows], float)
-    ts = np.array([r[2] for r in rows])
-    slope = np.polyfit(np.log(nq[-3:]), np.log(ts[-3:]), 1)[0]
-    print(f"log-log slope of the time with sensitivities over the largest three nq: {slope:.2f} "
-          f"(3 for dense O(nq^3) algebra); per pair: "
-          + ", ".join(f"{np.log(ts[i + 1] / ts[i]) / np.log(nq[i + 1] / nq[i]):.2f}" for i in range(len(ts) - 1)))
+    for la in ("dense", "sparse"):
+        ts = np.array([r[2][la, True] for r in rows])
+        slope = np.polyfit(np.log(nq[-3:]), np.log(ts[-3:]), 1)[0]
+        print(f"{la}: log-log slope of the time with sensitivities over the largest three nq: {slope:.2f}")
     return rows
 
 

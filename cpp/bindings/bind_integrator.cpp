@@ -59,6 +59,15 @@ struct Stepper {
 
 void bind_integrator(py::module_& m) {
   m.def(
+      "step_matrix_pattern",
+      [](std::shared_ptr<Model> model) {
+        const SparseStepMatrix s(*model);
+        return py::make_tuple(s.density(), s.preferred());
+      },
+      "model"_a.none(false),
+      "(density, preferred): the share of nonzeros in the step's iteration matrix [K Bᵀ; B 0] and whether "
+      "linear_algebra='auto' factors it sparse.");
+  m.def(
       "step_states_bytes",
       [](std::shared_ptr<Model> model, int steps) { return step_states_bytes(*model, steps); },
       "model"_a.none(false), "steps"_a, "Heap bytes of the states (q, v, vdot, lambda) of steps + 1 step times.");

@@ -2,6 +2,8 @@
 // that an NLP or an integration is configured by name rather than by a long positional list.
 #include <pybind11/pybind11.h>
 
+#include <string>
+
 #include "umdms/integrator.hpp"
 #include "umdms/newton.hpp"
 #include "umdms/shooting.hpp"
@@ -13,16 +15,37 @@ using namespace pybind11::literals;
 
 namespace {
 
-py::str repr(const NewtonSettings& s) { return py::str("NewtonSettings(tol={!r}, max_iter={})").format(s.tol, s.max_iter); }
+const char* name_of(LinearAlgebra a) {
+  return a == LinearAlgebra::kDense ? "dense" : a == LinearAlgebra::kSparse ? "sparse" : "auto";
+}
+
+LinearAlgebra linear_algebra_of(const std::string& name) {
+  for (LinearAlgebra a : {LinearAlgebra::kAutomatic, LinearAlgebra::kDense, LinearAlgebra::kSparse})
+    if (name == name_of(a)) return a;
+  throw std::invalid_argument("newton.linear_algebra must be 'auto', 'dense' or 'sparse', not '" + name + "'");
+}
+
+py::str repr(const NewtonSettings& s) {
+  return py::str("NewtonSettings(tol={!r}, max_iter={}, linear_algebra={!r})").format(s.tol, s.max_iter, name_of(s.linear_algebra));
+}
 
 }  // namespace
 
 void bind_settings(py::module_& m) {
-  py::class_<NewtonSettings>(m, "NewtonSettings", "A Newton iteration's stop: tol (a length, see the users) and max_iter.")
-      .def(py::init([](double tol, int max_iter) { return NewtonSettings{tol, max_iter}; }), py::kw_only(),
-           "tol"_a = NewtonSettings{}.tol, "max_iter"_a = NewtonSettings{}.max_iter)
+  py::class_<NewtonSettings>(m, "NewtonSettings",
+                             "A Newton iteration's stop: tol (a length, see the users) and max_iter; linear_algebra: "
+                             "the LU of the integrator's step, 'dense', 'sparse' (O(r) entries, e.g. meshed beams) "
+                             "or 'auto' (sparse from r + m >= 48 at a density <= 0.25).")
+      .def(py::init([](double tol, int max_iter, const std::string& la) {
+             return NewtonSettings{tol, max_iter, linear_algebra_of(la)};
+           }),
+           py::kw_only(), "tol"_a = NewtonSettings{}.tol, "max_iter"_a = NewtonSettings{}.max_iter,
+           "linear_algebra"_a = "auto")
       .def_readwrite("tol", &NewtonSettings::tol)
       .def_readwrite("max_iter", &NewtonSettings::max_iter)
+      .def_property(
+          "linear_algebra", [](const NewtonSettings& s) { return std::string(name_of(s.linear_algebra)); },
+          [](NewtonSettings& s, const std::string& name) { s.linear_algebra = linear_algebra_of(name); })
       .def("__repr__", [](const NewtonSettings& s) { return repr(s); });
 
   const IntegrationSettings integration_defaults;

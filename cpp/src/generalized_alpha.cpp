@@ -31,7 +31,8 @@ GeneralizedAlphaWorkspace::GeneralizedAlphaWorkspace(const Model& model)
       a_prev(Vec::Zero(model.nq())),
       lambda_prev(Vec::Zero(model.n_constraints())),
       zero_r(Vec::Zero(model.nq())),
-      u_shifted(Vec::Zero(model.n_inputs())) {
+      u_shifted(Vec::Zero(model.n_inputs())),
+      sparse(model) {
   shifted.q = shifted.v = shifted.vdot = shifted.a = zero_r;
   shifted.lambda = Vec::Zero(model.n_constraints());
 }
@@ -54,6 +55,10 @@ bool regular(const Eigen::PartialPivLU<Mat>& lu) {
 namespace {
 
 inline double inf_norm(const Vec& x) { return x.size() ? x.lpNorm<Eigen::Infinity>() : 0.0; }
+
+// A sparse solve of a Newton step is taken when its backward error is below this; otherwise the dense
+// LU solves the step (a near-singular S, where SparseLU's threshold pivoting loses more than partial pivoting).
+constexpr double kSparseBackwardError = 1e-12;
 
 // [M Bᵀ; B 0] into ws.S from ws.data and factorize; false when (numerically) singular.
 bool factorize_kkt(GeneralizedAlphaWorkspace& ws, Index r, Index m) {
@@ -175,8 +180,10 @@ void newton(const Model& model, GeneralizedAlphaWorkspace& ws, const Generalized
     ws.S.topRightCorner(r, m) = d.B.transpose();
     ws.S.bottomLeftCorner(m, r) = d.B;
     ws.S.bottomRightCorner(m, m).setZero();
-    ws.lu.compute(ws.S);
-    ws.sol = ws.lu.solve(ws.rhs);
+    if (!(ws.sparse_step && ws.sparse.factorize(ws.S) && ws.sparse.solve(ws.rhs, ws.sol) < kSparseBackwardError)) {
+      ws.lu.compute(ws.S);  // dense, or where the sparse factorization failed (then it decides)
+      ws.sol = ws.lu.solve(ws.rhs);
+    }
     if (!ws.sol.allFinite()) return;  // singular iteration matrix: report, do not iterate on NaN
     s.q -= ws.sol.head(r);
     s.lambda -= ws.sol.tail(m) / bh2;  // the unknown is λ̃ = βh² λ
@@ -194,6 +201,7 @@ StepReport step(const Model& model, GeneralizedAlphaWorkspace& ws, const General
   ws.vdot_prev = s.vdot;
   ws.a_prev = s.a;
   ws.lambda_prev = s.lambda;
+  ws.sparse_step = use_sparse(ws.sparse, opt.linear_algebra);
   s.t += h;
 
   // Predictor: unchanged true acceleration, the closest on smooth motion. A state off the slow

@@ -50,7 +50,7 @@ std::size_t heap_bytes(const IntegratorWorkspace& ws) {
   const GeneralizedAlphaWorkspace& g = ws.ga;
   const Sensitivity& d = ws.sens;
   return heap_bytes(g.data) + sum(g.S, g.lu, g.rhs, g.sol, g.q_prev, g.v_prev, g.vdot_prev, g.a_prev, g.lambda_prev, g.zero_r, g.u_shifted) +
-         bytes(g.shifted) + bytes(ws.state) + sum(ws.u, ws.u_rate) +
+         g.sparse.heap_bytes() + bytes(g.shifted) + bytes(ws.state) + sum(ws.u, ws.u_rate) +
          sum(d.dq, d.dv, d.dvdot, d.da, d.hist, d.dvdot0, d.dv0, d.dvdot_start, d.rhs, d.sol, d.dBvdot_dq, d.qr,
              d.qr_work, d.N, d.NtK, d.NtM, d.NtC, d.NtA, d.Kz, d.lu_z, d.rhs_z, d.y);
 }

@@ -195,15 +195,18 @@ def shooting_interval(model: Model, q0: ArrayLike, v0: ArrayLike, u0: ArrayLike,
 def project_state(model: Model, q: ArrayLike, v: ArrayLike, newton: NewtonSettings = ...
                   ) -> tuple[F64, F64, bool, str]: ...
 
+def step_matrix_pattern(model: Model) -> tuple[float, bool]: ...
 def step_states_bytes(model: Model, steps: int) -> int:
     """Heap bytes of the states (q, v, vdot, lambda) of steps + 1 step times."""
     ...
 
 class NewtonSettings:
-    """A Newton iteration's stop: tol (a length) and max_iter."""
-    def __init__(self, *, tol: float = ..., max_iter: int = ...) -> None: ...
+    """A Newton iteration's stop: tol (a length) and max_iter; linear_algebra: the LU of the
+    integrator's step ("auto", "dense" or "sparse")."""
+    def __init__(self, *, tol: float = ..., max_iter: int = ..., linear_algebra: str = ...) -> None: ...
     tol: float
     max_iter: int
+    linear_algebra: str
 
 class IntegrationSettings:
     """Generalized-alpha with constant step h from rho_inf."""

@@ -43,6 +43,18 @@ def _rho(rho_inf: Any) -> float:
     return rho
 
 
+LINEAR_ALGEBRA = ("auto", "dense", "sparse")
+
+
+def _linear_algebra(x: Any) -> str:
+    """The LU of each step's Newton iteration: "dense", "sparse" (a model whose elements couple few
+    coordinates, e.g. meshed beams: the same iterates to rounding, cheaper from r + m ≈ 50 on) or "auto"
+    (sparse from r + m ≥ 48 at a pattern density ≤ 0.25; cpp/include/umdms/step_matrix.hpp)."""
+    if not isinstance(x, str) or x not in LINEAR_ALGEBRA:
+        raise ValueError(f"linear_algebra must be one of {LINEAR_ALGEBRA}, got {x!r}")
+    return x
+
+
 def _positive(x: Any, name: str) -> float:
     x = finite_number(x, name)
     if x <= 0.0:
@@ -234,19 +246,20 @@ def project_state(model: Model, q: Any, v: Any, *, tol: float = 1e-12, max_iter:
 
 def simulate(model: Model, q0: Any, v0: Any, t0: float, tf: float, h: float, inputs: Inputs = None, *,
              rho_inf: float = 0.8, tol: float = 1e-10, max_iter: int = 25, project: bool = False,
-             consistency_tol: float = 1e-8) -> SimulationResult:
+             consistency_tol: float = 1e-8, linear_algebra: str = "auto") -> SimulationResult:
     """Integrate M q̈ + g + Bᵀλ − A u = 0, Φ = 0 from (t0, q0, v0) to tf with the constant step h.
 
     inputs: ``None`` (no inputs), a callable ``u(t) -> (s,)`` sampled at the step times, an array
     (n+1, s) of values at the step times, or ``(t_nodes, u_nodes)`` interpolated piecewise linearly.
     (q0, v0) must satisfy Φ = 0 and B v = 0 within ``consistency_tol`` unless ``project=True``.
-    ``tol`` and ``max_iter`` set the Newton iteration of each step; non-convergence raises
-    :class:`IntegrationError` naming the step.
+    ``tol`` and ``max_iter`` set the Newton iteration of each step, ``linear_algebra`` its LU ("auto",
+    "dense" or "sparse"); non-convergence raises :class:`IntegrationError` naming the step.
     """
     t0, tf, h = finite_number(t0, "t0"), finite_number(tf, "tf"), _positive(h, "h")
     check_model(model)
     q0, v0 = as_vector(q0, model.nq, "q0"), as_vector(v0, model.nq, "v0")
     rho, tol, max_iter = _rho(rho_inf), _positive(tol, "tol"), newton_iterations(max_iter, "max_iter")
+    linear_algebra = _linear_algebra(linear_algebra)
     n = _steps(t0, tf, h)
     _check_trajectory_memory(model, n, "h")
     if project:
@@ -255,7 +268,8 @@ def simulate(model: Model, q0: Any, v0: Any, t0: float, tf: float, h: float, inp
         _check_consistent(model, q0, v0, _positive(consistency_tol, "consistency_tol"))
     t = t0 + h * np.arange(n + 1)
     U = _sample_inputs(model, inputs, t)
-    settings = _core.IntegrationSettings(h=h, rho_inf=rho, newton=_core.NewtonSettings(tol=tol, max_iter=max_iter))
+    newton = _core.NewtonSettings(tol=tol, max_iter=max_iter, linear_algebra=linear_algebra)
+    settings = _core.IntegrationSettings(h=h, rho_inf=rho, newton=newton)
     traj, rep = _core.simulate(model.core, q0, v0, t0, U, settings)
     if not rep["ok"]:
         k = rep["failed_step"]
@@ -281,11 +295,12 @@ class IntervalMap:
 
 def interval_map(model: Model, q0: Any, v0: Any, u0: Any, u1: Any, t0: float, h: float, M: int, *,
                  rho_inf: float = 0.8, tol: float = 1e-10, max_iter: int = 25, sensitivities: bool = True,
-                 store_steps: bool = False) -> IntervalMap:
+                 store_steps: bool = False, linear_algebra: str = "auto") -> IntervalMap:
     """The shooting-interval map (paper eqs. 5–6): M steps of h from (q0, v0) with u linear from u0 to u1.
 
     The derivative is that of the discrete scheme (direct differentiation), exact to the Newton
-    tolerance. (q0, v0) need not be consistent: the NLP moves them freely. A signal's Python handler
+    tolerance. (q0, v0) need not be consistent: the NLP moves them freely. ``linear_algebra``: the LU of
+    each step and of its derivative ("auto", "dense" or "sparse", see :func:`simulate`). A signal's Python handler
     runs within kCheckEvery steps (cpp/include/umdms/integrator.hpp), as in :func:`simulate`:
     Ctrl-C raises KeyboardInterrupt in a long interval too.
     """
@@ -297,7 +312,8 @@ def interval_map(model: Model, q0: Any, v0: Any, u0: Any, u1: Any, t0: float, h:
         _check_trajectory_memory(model, M, "M")
     check_constraint_rank(model, as_vector(q0, r, "q0"))
     settings = _core.IntegrationSettings(h=_positive(h, "h"), rho_inf=_rho(rho_inf), newton=_core.NewtonSettings(
-        tol=_positive(tol, "tol"), max_iter=newton_iterations(max_iter, "max_iter")))
+        tol=_positive(tol, "tol"), max_iter=newton_iterations(max_iter, "max_iter"),
+        linear_algebra=_linear_algebra(linear_algebra)))
     out = _core.shooting_interval(model.core, as_vector(q0, r, "q0"), as_vector(v0, r, "v0"),
                                   as_vector(u0, s, "u0"), as_vector(u1, s, "u1"), finite_number(t0, "t0"), M,
                                   settings, sensitivities, store_steps)

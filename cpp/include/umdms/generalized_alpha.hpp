@@ -16,6 +16,7 @@
 
 #include "umdms/model.hpp"
 #include "umdms/newton.hpp"
+#include "umdms/step_matrix.hpp"
 
 namespace umdms {
 
@@ -48,6 +49,8 @@ struct GeneralizedAlphaWorkspace {
   Vec zero_r;
   StepState shifted;             // the state at t0 + δ of shift_start()
   Vec u_shifted;                 // s
+  SparseStepMatrix sparse;       // S in sparse storage (NewtonSettings::linear_algebra)
+  bool sparse_step = false;      // whether the last step() solved with `sparse` (so does its sensitivity)
 };
 
 // Whether a partial-pivoting LU is numerically regular: its smallest pivot above 1e-12 of the largest.
@@ -86,7 +89,8 @@ StepReport shift_start(const Model& model, GeneralizedAlphaWorkspace& ws, const 
 // One step t → t + h with u(t + h) = u_next, in place. With `tangent_at_solution`, on success
 // ws.S.topLeftCorner(r, r) holds the dynamic block (1−α_m)/(1−α_f) M + γh C_t + βh² K_t and ws.data
 // holds M, C_t, B at the converged state, ready for the sensitivity step. The previous state is
-// kept in ws.*_prev.
+// kept in ws.*_prev. opt.linear_algebra picks the LU of S (dense, or sparse: the same iterates to
+// rounding); ws.sparse_step records the choice for the sensitivity step.
 StepReport step(const Model& model, GeneralizedAlphaWorkspace& ws, const GeneralizedAlpha& p, double h,
                 const Eigen::Ref<const Vec>& u_next, const NewtonSettings& opt, StepState& s,
                 bool tangent_at_solution);

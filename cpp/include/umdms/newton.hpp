@@ -9,9 +9,13 @@
 
 namespace umdms {
 
+// The LU of the integrator's step iteration (step_matrix.hpp); the other iterations are dense.
+enum class LinearAlgebra { kAutomatic, kDense, kSparse };
+
 struct NewtonSettings {
   double tol = 1e-10;
   int max_iter = 25;
+  LinearAlgebra linear_algebra = LinearAlgebra::kAutomatic;
 };
 
 // What every iteration assumes of its settings; throws std::invalid_argument naming them as `name`

@@ -8,9 +8,10 @@
 //     [ B   0 ] [ dλ̃ ] = [ 0                            ]      at the converged state,
 //
 // with dv̇⁰, dv⁰ the parts of dv̇_{n+1}, dv_{n+1} fixed by the history. This is the iteration matrix S of
-// the step; we solve it in the null space of B (X = N Y, (Nᵀ K̂ N) Y = Nᵀ rhs), the same solution at a
-// third of the cost of the full (r + m) system when m is close to r. dλ is not propagated: no later
-// step and no objective depends on it.
+// the step. Dense, we solve it in the null space of B (X = N Y, (Nᵀ K̂ N) Y = Nᵀ rhs), the same solution at a
+// third of the cost of the full (r + m) system when m is close to r; where the step solved with the
+// sparse S (step_matrix.hpp: meshed beams), the full system is factored in sparse storage, O(nnz · np)
+// against the null space's O(r² np). dλ is not propagated: no later step and no objective depends on it.
 #pragma once
 
 #include <Eigen/QR>

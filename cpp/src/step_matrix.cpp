@@ -1,0 +1,112 @@
+#include "umdms/step_matrix.hpp"
+
+#include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
+
+namespace umdms {
+
+namespace {
+
+using Triplet = Eigen::Triplet<double>;
+
+// Union of |M|, |C_t|, |K_t| and |B| over three random states (a fixed seed: every workspace of a
+// model finds the same pattern).
+void structural_sums(const Model& model, Mat& dyn, Mat& M, Mat& Ct, Mat& B) {
+  const Index r = model.nq(), m = model.n_constraints();
+  ModelData d(model);
+  std::mt19937 gen(12345);
+  std::normal_distribution<double> nd;
+  dyn = M = Ct = Mat::Zero(r, r);
+  B = Mat::Zero(m, r);
+  for (int trial = 0; trial < 3; ++trial) {
+    Vec q(r), v(r), a(r), l(m);
+    for (Vec* x : {&q, &v, &a}) for (Index i = 0; i < r; ++i) (*x)[i] = nd(gen);
+    for (Index i = 0; i < m; ++i) l[i] = nd(gen);
+    evaluate(model, d, q, v, a, l, 0.0, kMass | kForces | kConstraints | kTangent);
+    M += d.M.cwiseAbs();
+    Ct += d.Ct.cwiseAbs();
+    dyn += d.M.cwiseAbs() + d.Ct.cwiseAbs() + d.Kt.cwiseAbs();
+    B += d.B.cwiseAbs();
+  }
+}
+
+SparseStepMatrix::SpMat from_pattern(const Mat& sums, Index n) {
+  std::vector<Triplet> t;
+  for (Index j = 0; j < sums.cols(); ++j)
+    for (Index i = 0; i < sums.rows(); ++i)
+      if (sums(i, j) != 0.0) t.emplace_back(i, j, 1.0);
+  SparseStepMatrix::SpMat out(n, n);
+  out.setFromTriplets(t.begin(), t.end());
+  return out;
+}
+
+}  // namespace
+
+SparseStepMatrix::SparseStepMatrix(const Model& model)
+    : lu_(std::make_unique<Eigen::SparseLU<SpMat, Eigen::COLAMDOrdering<int>>>()) {
+  const Index r = model.nq(), m = model.n_constraints(), n = r + m;
+  Mat dyn, M, Ct, B;
+  structural_sums(model, dyn, M, Ct, B);
+  Mat S = Mat::Zero(n, n);
+  S.topLeftCorner(r, r) = dyn;
+  S.topRightCorner(r, m) = B.transpose();
+  S.bottomLeftCorner(m, r) = B;
+  S.diagonal().array() += 1.0;  // pivoting may need any diagonal entry
+  S_ = from_pattern(S, n);
+  M_ = from_pattern(M, r);
+  Ct_ = from_pattern(Ct, r);
+  density_ = n > 0 ? static_cast<double>(S_.nonZeros()) / static_cast<double>(n * n) : 1.0;
+  preferred_ = n >= kMinSize && density_ <= kMaxDensity;
+  if (n > 0) lu_->analyzePattern(S_);
+}
+
+bool SparseStepMatrix::copy(const Mat& dense, SpMat& sparse) {
+  // The pattern's entries, and a check that every entry outside it is zero (one pass over the dense
+  // matrix, O((r + m)²) against the O((r + m)³) of the dense LU this replaces).
+  for (Index j = 0; j < dense.cols(); ++j) {
+    SpMat::InnerIterator it(sparse, j);
+    for (Index i = 0; i < dense.rows(); ++i) {
+      if (it && it.row() == i) {
+        it.valueRef() = dense(i, j);
+        ++it;
+      } else if (dense(i, j) != 0.0) {
+        return false;
+      }
+    }
+  }
+  return true;
+}
+
+bool SparseStepMatrix::factorize(const Mat& S) {
+  factored_ = false;
+  if (S_.rows() == 0) return factored_ = true;
+  if (!copy(S, S_)) return false;
+  Vec row_sums = Vec::Zero(S_.rows());
+  for (Index j = 0; j < S_.outerSize(); ++j)
+    for (SpMat::InnerIterator it(S_, j); it; ++it) row_sums[it.row()] += std::abs(it.value());
+  norm_S_ = row_sums.maxCoeff();  // ‖S‖∞, for the backward error of solve()
+  if (!std::isfinite(norm_S_)) return false;
+  lu_->factorize(S_);
+  factored_ = lu_->info() == Eigen::Success;
+  return factored_;
+}
+
+std::size_t SparseStepMatrix::heap_bytes() const {
+  auto bytes = [](const SpMat& x) {
+    return static_cast<std::size_t>(x.nonZeros()) * (sizeof(double) + sizeof(int)) +
+           static_cast<std::size_t>(x.outerSize() + 1) * sizeof(int);
+  };
+  const std::size_t factor = factored_ ? static_cast<std::size_t>(lu_->nnzL() + lu_->nnzU()) * (sizeof(double) + sizeof(int)) : 0;
+  return bytes(S_) + bytes(M_) + bytes(Ct_) + factor +
+         static_cast<std::size_t>(residual_.size()) * sizeof(double);
+}
+
+bool SparseStepMatrix::load_mass_damping(const Mat& M, const Mat& Ct) { return copy(M, M_) && copy(Ct, Ct_); }
+
+bool use_sparse(const SparseStepMatrix& sparse, LinearAlgebra choice) {
+  return choice == LinearAlgebra::kSparse || (choice == LinearAlgebra::kAutomatic && sparse.preferred());
+}
+
+}  // namespace umdms
