@@ -29,9 +29,9 @@ def interval(model, p, M, linear_algebra, sensitivities=True):
 
 def test_auto_chooses_sparse_for_a_finely_meshed_beam_only():
     density16, sparse16 = _core.step_matrix_pattern(flexible_cart_arms(16).core)
-    density8, sparse8 = _core.step_matrix_pattern(flexible_cart_arms(8).core)
-    assert sparse16 and density16 < 0.15
-    assert not sparse8  # r + m = 45: below the size where the sparse LU pays off
+    density12, sparse12 = _core.step_matrix_pattern(flexible_cart_arms(12).core)
+    assert sparse16 and density16 < 0.15  # r + m = 69
+    assert not sparse12 and density12 < 0.15  # r + m = 57: where the two LUs cost the same
     assert not _core.step_matrix_pattern(cart_three_arms().core)[1]
 
 

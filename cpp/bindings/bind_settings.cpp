@@ -35,7 +35,7 @@ void bind_settings(py::module_& m) {
   py::class_<NewtonSettings>(m, "NewtonSettings",
                              "A Newton iteration's stop: tol (a length, see the users) and max_iter; linear_algebra: "
                              "the LU of the integrator's step, 'dense', 'sparse' (O(r) entries, e.g. meshed beams) "
-                             "or 'auto' (sparse from r + m >= 48 at a density <= 0.25).")
+                             "or 'auto' (sparse from r + m >= 64 at a density <= 0.25).")
       .def(py::init([](double tol, int max_iter, const std::string& la) {
              return NewtonSettings{tol, max_iter, linear_algebra_of(la)};
            }),

@@ -48,8 +48,8 @@ LINEAR_ALGEBRA = ("auto", "dense", "sparse")
 
 def _linear_algebra(x: Any) -> str:
     """The LU of each step's Newton iteration: "dense", "sparse" (a model whose elements couple few
-    coordinates, e.g. meshed beams: the same iterates to rounding, cheaper from r + m ≈ 50 on) or "auto"
-    (sparse from r + m ≥ 48 at a pattern density ≤ 0.25; cpp/include/umdms/step_matrix.hpp)."""
+    coordinates, e.g. meshed beams: the same iterates to rounding, cheaper from r + m ≈ 60 on) or "auto"
+    (sparse from r + m ≥ 64 at a pattern density ≤ 0.25; cpp/include/umdms/step_matrix.hpp)."""
     if not isinstance(x, str) or x not in LINEAR_ALGEBRA:
         raise ValueError(f"linear_algebra must be one of {LINEAR_ALGEBRA}, got {x!r}")
     return x

@@ -31,7 +31,7 @@ class SparseStepMatrix {
   double density() const { return density_; }
   // Whether LinearAlgebra::kAutomatic uses this matrix for `model`: r + m ≥ kMinSize and density ≤ kMaxDensity.
   bool preferred() const { return preferred_; }
-  static constexpr Index kMinSize = 48;
+  static constexpr Index kMinSize = 64;
   static constexpr double kMaxDensity = 0.25;
 
   // Copies the pattern's entries of the dense S ((r + m)²) and factorizes. Returns false, keeping no
