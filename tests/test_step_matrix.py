@@ -48,6 +48,20 @@ def test_sparse_steps_and_derivatives_equal_the_dense_ones(n):
     assert sparse.newton_iterations == dense.newton_iterations
 
 
+def test_an_explicit_sparse_lu_serves_small_and_rigid_models_too():
+    """Below the size where "auto" looks at the pattern, "sparse" finds it on demand."""
+    model = flexible_cart_arms(2)
+    p = np.concatenate(start(model))
+    dense, sparse = interval(model, p, 5, "dense"), interval(model, p, 5, "sparse")
+    assert np.abs(sparse.jacobian - dense.jacobian).max() < 1e-10 * np.abs(dense.jacobian).max()
+    rigid = cart_three_arms()
+    q0, r = rigid.q_ref, rigid.nq
+    runs = [umdms.interval_map(rigid, q0, np.zeros(r), [1.0, 2.0, 0.5], [2.0, 1.0, 0.0], 0.0, H, 5, linear_algebra=la)
+            for la in ("dense", "sparse")]
+    assert np.abs(runs[1].q_end - runs[0].q_end).max() < 1e-13
+    assert np.abs(runs[1].jacobian - runs[0].jacobian).max() < 1e-10 * np.abs(runs[0].jacobian).max()
+
+
 def test_sparse_derivative_matches_central_differences_of_the_dense_map():
     """Independent of the dense path's derivative: fourth-order differences of the dense map, column by
     column. The strained strip makes columns of norm 1e4 whose differences are truncation-bound at one

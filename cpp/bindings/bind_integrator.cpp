@@ -61,7 +61,8 @@ void bind_integrator(py::module_& m) {
   m.def(
       "step_matrix_pattern",
       [](std::shared_ptr<Model> model) {
-        const SparseStepMatrix s(*model);
+        SparseStepMatrix s(*model);
+        if (!s.built()) s.build(*model);
         return py::make_tuple(s.density(), s.preferred());
       },
       "model"_a.none(false),

@@ -201,7 +201,7 @@ StepReport step(const Model& model, GeneralizedAlphaWorkspace& ws, const General
   ws.vdot_prev = s.vdot;
   ws.a_prev = s.a;
   ws.lambda_prev = s.lambda;
-  ws.sparse_step = use_sparse(ws.sparse, opt.linear_algebra);
+  ws.sparse_step = use_sparse(model, ws.sparse, opt.linear_algebra);
   s.t += h;
 
   // Predictor: unchanged true acceleration, the closest on smooth motion. A state off the slow

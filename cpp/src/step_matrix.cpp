@@ -46,6 +46,15 @@ SparseStepMatrix::SpMat from_pattern(const Mat& sums, Index n) {
 
 SparseStepMatrix::SparseStepMatrix(const Model& model)
     : lu_(std::make_unique<Eigen::SparseLU<SpMat, Eigen::COLAMDOrdering<int>>>()) {
+  // Below kMinSize "auto" stays dense whatever the density: the pattern waits for an explicit "sparse"
+  // (build()), so the many small workspaces of a long shooting grid cost no evaluations here.
+  if (model.nq() + model.n_constraints() >= kMinSize) {
+    build(model);
+    preferred_ = density_ <= kMaxDensity;
+  }
+}
+
+void SparseStepMatrix::build(const Model& model) {
   const Index r = model.nq(), m = model.n_constraints(), n = r + m;
   Mat dyn, M, Ct, B;
   structural_sums(model, dyn, M, Ct, B);
@@ -58,8 +67,8 @@ SparseStepMatrix::SparseStepMatrix(const Model& model)
   M_ = from_pattern(M, r);
   Ct_ = from_pattern(Ct, r);
   density_ = n > 0 ? static_cast<double>(S_.nonZeros()) / static_cast<double>(n * n) : 1.0;
-  preferred_ = n >= kMinSize && density_ <= kMaxDensity;
   if (n > 0) lu_->analyzePattern(S_);
+  built_ = true;
 }
 
 bool SparseStepMatrix::copy(const Mat& dense, SpMat& sparse) {
@@ -81,6 +90,7 @@ bool SparseStepMatrix::copy(const Mat& dense, SpMat& sparse) {
 
 bool SparseStepMatrix::factorize(const Mat& S) {
   factored_ = false;
+  if (!built_) return false;
   if (S_.rows() == 0) return factored_ = true;
   if (!copy(S, S_)) return false;
   Vec row_sums = Vec::Zero(S_.rows());
@@ -105,7 +115,8 @@ std::size_t SparseStepMatrix::heap_bytes() const {
 
 bool SparseStepMatrix::load_mass_damping(const Mat& M, const Mat& Ct) { return copy(M, M_) && copy(Ct, Ct_); }
 
-bool use_sparse(const SparseStepMatrix& sparse, LinearAlgebra choice) {
+bool use_sparse(const Model& model, SparseStepMatrix& sparse, LinearAlgebra choice) {
+  if (choice == LinearAlgebra::kSparse && !sparse.built()) sparse.build(model);
   return choice == LinearAlgebra::kSparse || (choice == LinearAlgebra::kAutomatic && sparse.preferred());
 }
 

@@ -25,9 +25,12 @@ class SparseStepMatrix {
  public:
   using SpMat = Eigen::SparseMatrix<double>;
 
+  // Finds the pattern where kAutomatic may use it (r + m ≥ kMinSize); elsewhere build() does, on demand.
   explicit SparseStepMatrix(const Model& model);
+  void build(const Model& model);
+  bool built() const { return built_; }
 
-  // Entries of the pattern over (r + m)²: the density below which kAutomatic goes sparse.
+  // Entries of the pattern over (r + m)² (1 before build()).
   double density() const { return density_; }
   // Whether LinearAlgebra::kAutomatic uses this matrix for `model`: r + m ≥ kMinSize and density ≤ kMaxDensity.
   bool preferred() const { return preferred_; }
@@ -68,11 +71,11 @@ class SparseStepMatrix {
   std::unique_ptr<Eigen::SparseLU<SpMat, Eigen::COLAMDOrdering<int>>> lu_;
   Mat residual_;
   double density_ = 1.0, norm_S_ = 0.0;
-  bool preferred_ = false, factored_ = false;
+  bool preferred_ = false, factored_ = false, built_ = false;
 };
 
 // Which LU the step iteration uses (NewtonSettings::linear_algebra): dense, sparse, or sparse where
-// SparseStepMatrix::preferred().
-bool use_sparse(const SparseStepMatrix& sparse, LinearAlgebra choice);
+// SparseStepMatrix::preferred(). Builds the pattern of `sparse` on the first explicit kSparse.
+bool use_sparse(const Model& model, SparseStepMatrix& sparse, LinearAlgebra choice);
 
 }  // namespace umdms
