@@ -6,6 +6,7 @@
 // `add_column`); evaluate() and assemble_input_matrix() call them kind by kind in registry order.
 #include <array>
 #include <cmath>
+#include <random>
 
 #include "umdms/model.hpp"
 
@@ -377,6 +378,29 @@ double beam_strain_energy(const Model& model, const std::vector<int>& beams, con
       if (L.c[i].is_free()) grad[L.c[i].index] += ge[i];
   }
   return U;
+}
+
+void structural_sums(const Model& model, double t, ModelData& sums) {
+  const Index r = model.nq(), m = model.n_constraints();
+  ModelData d(model);
+  for (Mat* x : {&sums.M, &sums.Kt, &sums.Ct, &sums.B, &sums.dBv_dq, &sums.dHv_dq, &sums.D, &sums.dDv_dq})
+    x->setZero();
+  std::mt19937 gen(12345);
+  std::normal_distribution<double> nd;
+  for (int trial = 0; trial < 3; ++trial) {
+    Vec q(r), v(r), a(r), l(m);
+    for (Vec* x : {&q, &v, &a}) for (Index i = 0; i < r; ++i) (*x)[i] = nd(gen);
+    for (Index i = 0; i < m; ++i) l[i] = nd(gen);
+    evaluate(model, d, q, v, a, l, t, kAll);
+    sums.M += d.M.cwiseAbs();
+    sums.Kt += d.Kt.cwiseAbs();
+    sums.Ct += d.Ct.cwiseAbs();
+    sums.B += d.B.cwiseAbs();
+    sums.dBv_dq += d.dBv_dq.cwiseAbs();
+    sums.dHv_dq += d.dHv_dq.cwiseAbs();
+    sums.D += d.D.cwiseAbs();
+    sums.dDv_dq += d.dDv_dq.cwiseAbs();
+  }
 }
 
 void assemble_input_matrix(const ModelDescription& md, Mat& A) {

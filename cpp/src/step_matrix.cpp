@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <limits>
-#include <random>
 #include <vector>
 
 namespace umdms {
@@ -10,27 +9,6 @@ namespace umdms {
 namespace {
 
 using Triplet = Eigen::Triplet<double>;
-
-// Union of |M|, |C_t|, |K_t| and |B| over three random states (a fixed seed: every workspace of a
-// model finds the same pattern).
-void structural_sums(const Model& model, Mat& dyn, Mat& M, Mat& Ct, Mat& B) {
-  const Index r = model.nq(), m = model.n_constraints();
-  ModelData d(model);
-  std::mt19937 gen(12345);
-  std::normal_distribution<double> nd;
-  dyn = M = Ct = Mat::Zero(r, r);
-  B = Mat::Zero(m, r);
-  for (int trial = 0; trial < 3; ++trial) {
-    Vec q(r), v(r), a(r), l(m);
-    for (Vec* x : {&q, &v, &a}) for (Index i = 0; i < r; ++i) (*x)[i] = nd(gen);
-    for (Index i = 0; i < m; ++i) l[i] = nd(gen);
-    evaluate(model, d, q, v, a, l, 0.0, kMass | kForces | kConstraints | kTangent);
-    M += d.M.cwiseAbs();
-    Ct += d.Ct.cwiseAbs();
-    dyn += d.M.cwiseAbs() + d.Ct.cwiseAbs() + d.Kt.cwiseAbs();
-    B += d.B.cwiseAbs();
-  }
-}
 
 SparseStepMatrix::SpMat from_pattern(const Mat& sums, Index n) {
   std::vector<Triplet> t;
@@ -56,16 +34,18 @@ SparseStepMatrix::SparseStepMatrix(const Model& model)
 
 void SparseStepMatrix::build(const Model& model) {
   const Index r = model.nq(), m = model.n_constraints(), n = r + m;
-  Mat dyn, M, Ct, B;
-  structural_sums(model, dyn, M, Ct, B);
+  ModelData sums(model);
+  structural_sums(model, 0.0, sums);
   Mat S = Mat::Zero(n, n);
-  S.topLeftCorner(r, r) = dyn;
-  S.topRightCorner(r, m) = B.transpose();
-  S.bottomLeftCorner(m, r) = B;
+  S.topLeftCorner(r, r) = sums.M + sums.Ct + sums.Kt;
+  S.topRightCorner(r, m) = sums.B.transpose();
+  S.bottomLeftCorner(m, r) = sums.B;
   S.diagonal().array() += 1.0;  // pivoting may need any diagonal entry
   S_ = from_pattern(S, n);
-  M_ = from_pattern(M, r);
-  Ct_ = from_pattern(Ct, r);
+  M_ = from_pattern(sums.M, r);
+  Ct_ = from_pattern(sums.Ct, r);
+  row_sums_ = Vec::Zero(n);
+  residual_ = Mat::Zero(n, 2 * r + 2 * model.n_inputs());  // the widest right side: a step's sensitivity
   density_ = n > 0 ? static_cast<double>(S_.nonZeros()) / static_cast<double>(n * n) : 1.0;
   if (n > 0) lu_->analyzePattern(S_);
   built_ = true;
@@ -93,10 +73,10 @@ bool SparseStepMatrix::factorize(const Mat& S) {
   if (!built_) return false;
   if (S_.rows() == 0) return factored_ = true;
   if (!copy(S, S_)) return false;
-  Vec row_sums = Vec::Zero(S_.rows());
+  row_sums_.setZero();
   for (Index j = 0; j < S_.outerSize(); ++j)
-    for (SpMat::InnerIterator it(S_, j); it; ++it) row_sums[it.row()] += std::abs(it.value());
-  norm_S_ = row_sums.maxCoeff();  // ‖S‖∞, for the backward error of solve()
+    for (SpMat::InnerIterator it(S_, j); it; ++it) row_sums_[it.row()] += std::abs(it.value());
+  norm_S_ = row_sums_.maxCoeff();  // ‖S‖∞, for the backward error of solve()
   if (!std::isfinite(norm_S_)) return false;
   lu_->factorize(S_);
   factored_ = lu_->info() == Eigen::Success;
@@ -110,7 +90,7 @@ std::size_t SparseStepMatrix::heap_bytes() const {
   };
   const std::size_t factor = factored_ ? static_cast<std::size_t>(lu_->nnzL() + lu_->nnzU()) * (sizeof(double) + sizeof(int)) : 0;
   return bytes(S_) + bytes(M_) + bytes(Ct_) + factor +
-         static_cast<std::size_t>(residual_.size()) * sizeof(double);
+         static_cast<std::size_t>(residual_.size() + row_sums_.size()) * sizeof(double);
 }
 
 bool SparseStepMatrix::load_mass_damping(const Mat& M, const Mat& Ct) { return copy(M, M_) && copy(Ct, Ct_); }

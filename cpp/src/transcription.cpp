@@ -3,7 +3,6 @@
 #include "umdms/integrator.hpp"
 
 #include <cmath>
-#include <random>
 #include <stdexcept>
 
 namespace umdms {
@@ -56,36 +55,21 @@ std::size_t TranscriptionNLP::memory_bytes(std::shared_ptr<const Model> model, c
 }
 
 void TranscriptionNLP::find_patterns() {
-  std::mt19937 gen(12345);
-  std::normal_distribution<double> nd;
-  Mat aM = Mat::Zero(r_, r_), aK = aM, aC = aM, aB = Mat::Zero(m_, r_), aD = Mat::Zero(ny_, r_), aDv = aD, aV = aB, aH = aB;
-  for (int trial = 0; trial < 3; ++trial) {
-    Vec q(r_), v(r_), a(r_), l(m_);
-    for (auto* x : {&q, &v, &a}) for (Index i = 0; i < r_; ++i) (*x)[i] = nd(gen);
-    for (Index i = 0; i < m_; ++i) l[i] = nd(gen);
-    umdms::evaluate(*model_, data_, q, v, a, l, t0_, kAll);
-    aM += data_.M.cwiseAbs();
-    aK += data_.Kt.cwiseAbs();
-    aC += data_.Ct.cwiseAbs();
-    aB += data_.B.cwiseAbs();
-    aD += data_.D.cwiseAbs();
-    aDv += data_.dDv_dq.cwiseAbs();
-    aV += data_.dBv_dq.cwiseAbs();
-    aH += data_.dHv_dq.cwiseAbs() + data_.dBv_dq.cwiseAbs();
-  }
+  ModelData sums(*model_);
+  structural_sums(*model_, t0_, sums);
   auto pattern = [](const Mat& x, Block& b) {
     for (Index j = 0; j < x.cols(); ++j)
       for (Index i = 0; i < x.rows(); ++i)
         if (x(i, j) != 0.0) b.nz.emplace_back(static_cast<int>(i), static_cast<int>(j));
   };
-  pattern(aM, M_);
-  pattern(aK, Kt_);
-  pattern(aC, Ct_);
-  pattern(aB, B_);
-  pattern(aD, D_);
-  pattern(aDv, dDv_);
-  pattern(aV, dBv_);
-  pattern(aH, acc_q_);
+  pattern(sums.M, M_);
+  pattern(sums.Kt, Kt_);
+  pattern(sums.Ct, Ct_);
+  pattern(sums.B, B_);
+  pattern(sums.D, D_);
+  pattern(sums.dDv_dq, dDv_);
+  pattern(sums.dBv_dq, dBv_);
+  pattern(sums.dHv_dq + sums.dBv_dq, acc_q_);
   pattern(model_->input_matrix(), A_);
 }
 

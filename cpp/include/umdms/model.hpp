@@ -395,6 +395,12 @@ void evaluate(const Model& model, ModelData& data, const Eigen::Ref<const Vec>& 
               const Eigen::Ref<const Vec>& v, const Eigen::Ref<const Vec>& a,
               const Eigen::Ref<const Vec>& lambda, double t, unsigned request);
 
+// Where each matrix of ModelData can be nonzero: writes to `sums` the entrywise |·| of every matrix of
+// an evaluation (kAll), summed over three random states (q, v, a, λ normal, a fixed seed: every caller
+// finds the same pattern). The transcription's Jacobian structure and the sparse step
+// (step_matrix.hpp) are built from it.
+void structural_sums(const Model& model, double t, ModelData& sums);
+
 // Elastic strain energy U = Σ_e (L/2) eᵀ C e of the beams `beams` (indices into items<Beam>()) at q
 // (length r); adds scale · ∂U/∂q to grad (length r). Indices are the caller's duty (checked by the
 // bindings). No allocation.

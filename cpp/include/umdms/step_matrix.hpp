@@ -3,8 +3,8 @@
 // elements couples only neighbouring nodes: S has O(r) entries, and its dense LU, O(r³), is most of
 // a step with sensitivities from r ≈ 40 on; docs/flexible.md §7).
 //
-// The pattern is found once per workspace, by evaluating the model at random states (as
-// TranscriptionNLP does): the union of the patterns of M, C_t, K_t, B and the full diagonal. Each
+// The pattern is found once per workspace, from the model's structural_sums (model.hpp, as for the
+// transcription's Jacobian): the union of the patterns of M, C_t, K_t, B and the full diagonal. Each
 // factorization checks that the dense S it copies from has no entry outside that pattern, and says
 // so (returns false: the caller falls back to the dense LU) rather than drop one. The ordering
 // (COLAMD) is computed once; each factorization is Eigen's supernodal SparseLU with partial pivoting.
@@ -49,10 +49,12 @@ class SparseStepMatrix {
     if (S_.rows() == 0) return 0.0;
     X = lu_->solve(R);
     if (!X.allFinite()) return kInf;
-    residual_.noalias() = S_ * X;
-    residual_ -= R;
+    if (R.cols() > residual_.cols()) residual_.resize(residual_.rows(), R.cols());
+    auto residual = residual_.leftCols(R.cols());  // sized by build() for a sensitivity step: no allocation
+    residual.noalias() = S_ * X;
+    residual -= R;
     const double denom = norm_S_ * X.cwiseAbs().maxCoeff() + R.cwiseAbs().maxCoeff();
-    return denom > 0.0 ? residual_.cwiseAbs().maxCoeff() / denom : 0.0;
+    return denom > 0.0 ? residual.cwiseAbs().maxCoeff() / denom : 0.0;
   }
 
   // M and C_t in sparse storage (their patterns), copied from the dense ones; for the products of
@@ -69,7 +71,8 @@ class SparseStepMatrix {
   SpMat S_, M_, Ct_;
   // Behind a pointer: SparseLU can be neither copied nor moved, and workspaces live in vectors.
   std::unique_ptr<Eigen::SparseLU<SpMat, Eigen::COLAMDOrdering<int>>> lu_;
-  Mat residual_;
+  Vec row_sums_;   // r + m
+  Mat residual_;   // (r + m) × (2r + 2s), S X − R of solve()
   double density_ = 1.0, norm_S_ = 0.0;
   bool preferred_ = false, factored_ = false, built_ = false;
 };
