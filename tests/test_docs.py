@@ -117,7 +117,9 @@ def check_the_five_bar(scope: dict, tmp: Path) -> None:
     dms, si, poles = scope["dms"], scope["si"], scope["poles"]
     assert np.all(poles.real < 0)  # minimum phase, as the page says
     assert dms.success and si.success and dms.output_error()["nodes_max"] < 1e-8
-    assert np.allclose(np.abs(dms.u).max(axis=0), np.abs(si.u).max(axis=0), rtol=1e-2)
+    # The page: peak inputs 0.38 % and 0.39 % apart, peak β 0.55 %.
+    assert np.allclose(np.abs(dms.u).max(axis=0), np.abs(si.u).max(axis=0), rtol=5e-3)
+    assert np.abs(dms.internal).max() == pytest.approx(np.abs(si.internal).max(), rel=7e-3)
     assert scope["phi"] < 1e-9 and scope["track"] < 1e-4
 
 
