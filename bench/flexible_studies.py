@@ -89,7 +89,8 @@ class Index1:
         self.zr, self.zm = np.zeros(self.r), np.zeros(self.m)
         self.K = np.zeros((self.r + self.m,) * 2)
 
-    def accel(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def solve(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """(q̈, λ) of the index-1 system at (q, v); self.K holds its matrix afterwards."""
         d, r = self.data, self.r
         _core.evaluate(self.model.core, d, q, v, self.zr, self.zm, t, REQUEST)
         B = d.B
@@ -97,18 +98,16 @@ class Index1:
         self.K[:r, r:] = B.T
         self.K[r:, :r] = B
         rhs = np.concatenate([self.A @ u - d.g, -d.dBv_dq @ v - 2 * self.a * (B @ v) - self.a ** 2 * d.Phi])
-        return np.linalg.solve(self.K, rhs)[:r]
+        return np.linalg.solve(self.K, rhs)
+
+    def accel(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return self.solve(t, q, v, u)[:self.r]
 
     def jacobian(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(∂q̈/∂q, ∂q̈/∂v) of accel(): the index-1 system differentiated with the model's tangents at the
         solution (K_t, C_t include M'q̈ and B'ᵀλ; ∂(B q̈)/∂q is the rate kernel with q̈ in v's place)."""
         d, r = self.data, self.r
-        _core.evaluate(self.model.core, d, q, v, self.zr, self.zm, t, REQUEST)
-        self.K[:r, :r] = d.M
-        self.K[:r, r:] = d.B.T
-        self.K[r:, :r] = d.B
-        rhs = np.concatenate([self.A @ u - d.g, -d.dBv_dq @ v - 2 * self.a * (d.B @ v) - self.a ** 2 * d.Phi])
-        z = np.linalg.solve(self.K, rhs)
+        z = self.solve(t, q, v, u)
         a, lam = z[:r], z[r:]
         _core.evaluate(self.model.core, d, q, a, self.zr, lam, t, _core.CONSTRAINT_RATE)
         dBa_dq = d.dBv_dq
@@ -373,15 +372,13 @@ def study_step_cost(counts, repeats: int):
         v0 = np.zeros(model.nq)
         u0, u1 = np.array([10.0, 10.0, 5.0]), np.array([12.0, 8.0, 4.0])
         density, preferred = _core.step_matrix_pattern(model.core)
-        times = {}
-        for la in ("dense", "sparse"):
-            for sens in (True, False):
-                ts = []
-                for _ in range(repeats):
-                    t = time.perf_counter()
-                    im = umdms.interval_map(model, q0, v0, u0, u1, 0.0, 5e-3, 5, sensitivities=sens, linear_algebra=la)
-                    ts.append((time.perf_counter() - t) / 5)
-                times[la, sens] = float(np.median(ts))
+        samples = {(la, sens): [] for la in ("dense", "sparse") for sens in (True, False)}
+        for _ in range(repeats):  # interleaved, so that a load change on the shared machine hits both alike
+            for la, sens in samples:
+                t = time.perf_counter()
+                im = umdms.interval_map(model, q0, v0, u0, u1, 0.0, 5e-3, 5, sensitivities=sens, linear_algebra=la)
+                samples[la, sens].append((time.perf_counter() - t) / 5)
+        times = {key: float(np.median(ts)) for key, ts in samples.items()}
         rows.append((n, model.nq, times))
         print(f"n = {n:2d}, nq = {model.nq:3d} (density {density:.3f}, auto: {'sparse' if preferred else 'dense'}): "
               f"with sensitivities {1e6 * times['dense', True]:8.1f} us dense, {1e6 * times['sparse', True]:8.1f} us sparse "
