@@ -1,6 +1,6 @@
 """Studies of the flexible benchmark (flexible_cart_arms): zero dynamics and bending frequencies, the DMS
 solve, convergence in the element count, stable inversion against DMS, the stiffness an explicit RK4
-faces, an independent replay with a stiff integrator (Radau) and the energy balance, and the cost of one
+faces, an independent replay with another integrator (BDF2) and the energy balance, and the cost of one
 generalized-α step with sensitivities against nq. Results in docs/flexible.md.
 
     python bench/flexible_studies.py [--quick] [--out docs]
@@ -20,7 +20,6 @@ os.environ.setdefault("OMP_NUM_THREADS", "2")
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.integrate import solve_ivp
 
 import umdms
 from umdms import _core
@@ -28,6 +27,9 @@ from umdms.examples.flexible_cart_arms import (flexible_cart_arms, flexible_cart
                                                flexible_cart_arms_initial_configuration,
                                                flexible_cart_arms_problem, link_beams, link_nodes, _section)
 from umdms.model import ModelBuilder, fixed
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from independent_bdf2 import bdf2_replay  # noqa: E402  (verification code, shared with the tests)
 
 IPOPT = {"tol": 1e-4}  # the overall tolerance; the constraint tolerance stays 1e-6 (see docs/flexible.md §2)
 MAX_ITER = 300  # n = 2 and the damped model need more than the default 100 iterations at tol 1e-4
@@ -89,8 +91,7 @@ class Index1:
         self.zr, self.zm = np.zeros(self.r), np.zeros(self.m)
         self.K = np.zeros((self.r + self.m,) * 2)
 
-    def solve(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """(q̈, λ) of the index-1 system at (q, v); self.K holds its matrix afterwards."""
+    def accel(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
         d, r = self.data, self.r
         _core.evaluate(self.model.core, d, q, v, self.zr, self.zm, t, REQUEST)
         B = d.B
@@ -98,26 +99,7 @@ class Index1:
         self.K[:r, r:] = B.T
         self.K[r:, :r] = B
         rhs = np.concatenate([self.A @ u - d.g, -d.dBv_dq @ v - 2 * self.a * (B @ v) - self.a ** 2 * d.Phi])
-        return np.linalg.solve(self.K, rhs)
-
-    def accel(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
-        return self.solve(t, q, v, u)[:self.r]
-
-    def jacobian(self, t: float, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(∂q̈/∂q, ∂q̈/∂v) of accel(): the index-1 system differentiated with the model's tangents at the
-        solution (K_t, C_t include M'q̈ and B'ᵀλ; ∂(B q̈)/∂q is the rate kernel with q̈ in v's place)."""
-        d, r = self.data, self.r
-        z = self.solve(t, q, v, u)
-        a, lam = z[:r], z[r:]
-        _core.evaluate(self.model.core, d, q, a, self.zr, lam, t, _core.CONSTRAINT_RATE)
-        dBa_dq = d.dBv_dq
-        _core.evaluate(self.model.core, d, q, v, a, lam, t, REQUEST | _core.TANGENT)
-        D = d.dBv_dq
-        Gq = dBa_dq + d.dHv_dq + 2 * self.a * D + self.a ** 2 * d.B
-        Gv = 2 * D + 2 * self.a * d.B
-        rq = -np.vstack([d.Kt, Gq])
-        rv = -np.vstack([d.Ct, Gv])
-        return np.linalg.solve(self.K, rq)[:r], np.linalg.solve(self.K, rv)[:r]
+        return np.linalg.solve(self.K, rhs)[:r]
 
 
 # ---------------------------------------------------------------------------------------------- §1
@@ -290,75 +272,39 @@ def study_rk4(n: int, T: float, omega_max: float, bisections: int):
 
 
 # ---------------------------------------------------------------------------------------------- §6
-def study_replay(sol, problem, baumgarte: float, rtol: float, atol: float, budget: float = 300.0):
-    header(f"§6 independent replay: scipy Radau (rtol {rtol:g}, atol {atol:g}), index-1 form, Baumgarte a = {baumgarte:g} 1/s")
+def study_replay(sol, problem, steps=(1e-3, 5e-4, 2.5e-4, 1.25e-4)):
+    header("§6 independent replay: BDF2 on the index-3 DAE (tests/independent_bdf2.py), inputs linear between the nodes")
     model = sol.model
-    r = model.nq
-    sys1 = Index1(model, baumgarte)
-    tn, un = sol.t_nodes, sol.u_nodes
     A = np.asarray(model.A)
-
-    def u_of(t):
-        return np.array([np.interp(t, tn, un[:, j]) for j in range(un.shape[1])])
-
-    deadline = time.perf_counter() + budget
-
-    def rhs(t, x):
-        if time.perf_counter() > deadline:
-            raise TimeoutError(f"Radau stopped at t = {t:.4f} s after the {budget:.0f} s budget")
-        q, v = x[:r], x[r:2 * r]
-        u = u_of(t)
-        a = sys1.accel(t, q, v, u)
-        return np.concatenate([v, a, [u @ (A.T @ v)]])
-
-    def jac(t, x):
-        q, v = x[:r], x[r:2 * r]
-        u = u_of(t)
-        Jq, Jv = sys1.jacobian(t, q, v, u)
-        J = np.zeros((2 * r + 1, 2 * r + 1))
-        J[:r, r:2 * r] = np.eye(r)
-        J[r:2 * r, :r], J[r:2 * r, r:2 * r] = Jq, Jv
-        J[2 * r, r:2 * r] = A @ u
-        return J
-
-    x0 = np.concatenate([sol.q_nodes[0], sol.v_nodes[0], [0.0]])
-    tw = time.perf_counter()
-    try:
-        res = solve_ivp(rhs, (tn[0], tn[-1]), x0, method="Radau", rtol=rtol, atol=atol, dense_output=True, jac=jac)
-    except TimeoutError as exc:
-        print(f"Radau: {exc}")
-        return None
-    wall = time.perf_counter() - tw
-    print(f"Radau: {res.message} ({res.nfev} evaluations, {res.njev} Jacobians, {res.nlu} LU, {len(res.t)} steps, {wall:.0f} s)")
-    t = np.linspace(tn[0], tn[-1], 2001)
-    X = res.sol(t)
-    Q, V, W = X[:r].T, X[r:2 * r].T, X[2 * r]
-    Y = _core.outputs(model.core, Q)
-    Yd = problem.trajectory.evaluate(t)[0]
-    e = np.abs(Y - Yd)
-    print(f"tracking error max |y - y_d| over [0, 2] s: x {e[:, 0].max():.3g} m, tip {np.hypot(e[:, 1], e[:, 2]).max():.3g} m "
-          f"(at t = {t[np.hypot(e[:, 1], e[:, 2]).argmax()]:.3f} s); at the end of the motion (t = 1.7 s) "
-          f"{np.hypot(*e[np.searchsorted(t, 1.7), 1:]):.3g} m")
-    drift = np.array([np.abs(model.evaluate(q, what=("Phi",)).Phi).max() for q in Q[::20]])
-    vdrift = np.array([np.abs(model.evaluate(q, what=("B",)).B @ v).max() for q, v in zip(Q[::20], V[::20])])
-    print(f"constraint drift: max |Phi| {drift.max():.3g} m, max |B v| {vdrift.max():.3g} m/s")
-    # dense DMS trajectory against the replay
-    Yg = _core.outputs(model.core, np.asarray(res.sol(sol.t)[:r].T))
-    print(f"replay vs DMS dense outputs: max difference {np.abs(Yg - sol.y).max():.3g} m")
-    # energy balance: W(t) = ∫ uᵀ Aᵀ q̇ dt against ΔT + ΔU
+    u_of = lambda t: np.array([np.interp(t, sol.t_nodes, sol.u_nodes[:, j]) for j in range(sol.u_nodes.shape[1])])  # noqa: E731
+    previous = None
+    for h in steps:
+        tw = time.perf_counter()
+        t, Q, V = bdf2_replay(model, sol.q_nodes[0], sol.v_nodes[0], problem.t0, problem.tf, h, u_of)
+        Y = _core.outputs(model.core, Q)
+        e = np.abs(Y - problem.trajectory(t))
+        tip = np.hypot(e[:, 1], e[:, 2])
+        moving = t <= 1.7 + 1e-12
+        line = (f"h = {h:g} s ({time.perf_counter() - tw:.1f} s): max |x - x_d| {e[:, 0].max():.3g} m, tip {tip.max():.3g} m "
+                f"(during the motion {tip[moving].max():.3g}, after it {tip[~moving].max():.3g})")
+        if previous is not None and len(Y) == 2 * len(previous) - 1:
+            line += f"; outputs change from 2h by {np.abs(Y[::2] - previous).max():.3g} m"
+        print(line, flush=True)
+        previous = Y
+    # the same inputs through generalized-alpha (rho_inf = 0.8) at the finest step: two schemes, one limit
+    U = np.array([u_of(x) for x in t])
+    ga = umdms.simulate(model, sol.q_nodes[0], sol.v_nodes[0], problem.t0, problem.tf, steps[-1], U)
+    print(f"generalized-alpha at h = {steps[-1]:g} s against BDF2 at the same h: max output difference "
+          f"{np.abs(_core.outputs(model.core, ga.q) - Y).max():.3g} m")
+    # energy balance on the finest replay: W(t) = ∫ uᵀ Aᵀ q̇ dt against Δ(T + U) (BDF2 dissipates O(h²))
     T = np.array([0.5 * v @ model.evaluate(q, what=("M",)).M @ v for q, v in zip(Q, V)])
-    U = strain_energy(model, Q)
-    bal = W - (T + U - T[0] - U[0])
-    print(f"energy balance on the replay: max |W - (dT + dU)| = {np.abs(bal).max():.3g} J against max W {np.abs(W).max():.4g} J, "
-          f"max T {T.max():.4g} J, max U {U.max():.4g} J (W(tf) = {W[-1]:.5g} J, T(tf) + U(tf) = {T[-1] + U[-1]:.5g} J)")
-    # the same balance along the DMS dense trajectory (generalized-alpha, rho_inf = 0.8: numerical dissipation)
-    Td = np.array([0.5 * v @ model.evaluate(q, what=("M",)).M @ v for q, v in zip(sol.q, sol.v)])
-    Ud = strain_energy(model, sol.q)
-    P = np.einsum("ij,ij->i", sol.u, sol.v @ A)
-    Wd = np.concatenate([[0.0], np.cumsum(0.5 * (P[1:] + P[:-1]) * np.diff(sol.t))])
-    bald = Wd - (Td + Ud - Td[0] - Ud[0])
-    print(f"energy balance on the DMS dense trajectory (trapezoidal power): max |W - (dT + dU)| = {np.abs(bald).max():.3g} J")
-    return {"error": e, "drift": drift.max(), "balance": np.abs(bal).max()}
+    Ue = strain_energy(model, Q)
+    P = np.einsum("ij,ij->i", U, V @ A)
+    W = np.concatenate([[0.0], np.cumsum(0.5 * (P[1:] + P[:-1]) * np.diff(t))])
+    bal = W - (T + Ue - T[0] - Ue[0])
+    print(f"energy balance: max |W - d(T + U)| = {np.abs(bal).max():.3g} J against max W {np.abs(W).max():.4g} J "
+          f"(W(tf) = {W[-1]:.5g} J, T(tf) + U(tf) = {T[-1] + Ue[-1]:.5g} J)")
+    return {"error": e, "balance": np.abs(bal).max()}
 
 
 # ---------------------------------------------------------------------------------------------- §7
@@ -420,7 +366,7 @@ def main(argv=None) -> int:
     except ValueError as exc:
         print(f"stable inversion refused: {exc}")
     study_rk4(8, 0.002 if args.quick else 0.05, zd["omega_max"], 3 if args.quick else 7)
-    study_replay(sol, problem, baumgarte=20.0, rtol=1e-6 if args.quick else 1e-10, atol=1e-8 if args.quick else 1e-12)
+    study_replay(sol, problem, (1e-3, 5e-4) if args.quick else (1e-3, 5e-4, 2.5e-4, 1.25e-4))
     study_step_cost((2, 4, 8) if args.quick else (2, 4, 8, 16, 32), 5 if args.quick else 21)
     print(f"\ntotal {time.perf_counter() - t_all:.0f} s")
     return 0

@@ -19,6 +19,8 @@ from umdms.examples.flexible_cart_arms import link_beams, link_nodes, tip_rotati
 from umdms.shooting import rigid_motion
 from umdms.statics import clamped_frequencies, zero_dynamics_poles
 
+from independent_bdf2 import bdf2_replay
+
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "benchmark" / "flexible_cart_arms.json"
 
 
@@ -126,7 +128,8 @@ def test_dms_solves_the_flexible_benchmark_and_a_finer_replay_tracks_the_path(n)
     """DMS from the rigid-motion guess (N = 80, M = 5, ρ∞ = 0.8; the CLI's optimality tolerance, the
     constraints at 1e-6): the outputs at the nodes to rounding; the strip starts and ends near rest
     (its strain energy at t0 and tf below 1 % of the peak); a replay of the inputs with 4 times smaller
-    steps, which shares no node values with the NLP, keeps the tip within 1e-4 m of y_d."""
+    steps, which shares no node values with the NLP, keeps the tip within 1e-4 m of y_d; and so does an
+    independent BDF2 replay, which converges to the generalized-α one and balances the energy."""
     problem = flexible_cart_arms_problem(n)
     model = problem.model
     sol = umdms.solve_dms(problem, N=80, M=5, rho_inf=0.8, threads=2, progress=False, ipopt_options=FLEXIBLE_OPTIONS)
@@ -142,3 +145,24 @@ def test_dms_solves_the_flexible_benchmark_and_a_finer_replay_tracks_the_path(n)
                             (problem.tf - problem.t0) / steps, u)
     assert np.max(np.abs(_core.outputs(model.core, replay.q) - problem.trajectory(t))) < 1e-4
     assert np.max(np.abs(sol.u_nodes[:, 0])) > 10.0  # the motion needs the inputs (the rigid guess has none)
+
+    # The independent check: the same inputs through BDF2 on the DAE (no generalized-α code), at h = 0.5
+    # ms and 0.25 ms. It converges (outputs change by less than 1e-5 m from one to the other; n = 8
+    # measured 3.6e-6), its finer run agrees with generalized-α at the same step to 1e-5 m (measured
+    # 2.2e-6 and 3.4e-6 for n = 8 and 4), the outputs follow y_d to 1e-4 m (measured 4.6e-5: the true
+    # motion, against 2.6e-6 on the solve's own dense grid), and the input work equals the change of
+    # kinetic and strain energy to 1e-5 of the work done (measured 4.6e-6 and 2.2e-6).
+    u_of = lambda tt: np.array([np.interp(tt, sol.t_nodes, sol.u_nodes[:, j]) for j in range(3)])  # noqa: E731
+    runs = [bdf2_replay(model, sol.q_nodes[0], sol.v_nodes[0], problem.t0, problem.tf, h, u_of) for h in (5e-4, 2.5e-4)]
+    (_, Q1, _), (tb, Q2, V2) = runs
+    Y1, Y2 = _core.outputs(model.core, Q1), _core.outputs(model.core, Q2)
+    assert np.abs(Y2[::2] - Y1).max() < 1e-5
+    Ub = np.array([u_of(x) for x in tb])
+    ga = umdms.simulate(model, sol.q_nodes[0], sol.v_nodes[0], problem.t0, problem.tf, tb[1] - tb[0], Ub)
+    assert np.abs(_core.outputs(model.core, ga.q) - Y2).max() < 1e-5
+    assert np.abs(Y2 - problem.trajectory(tb)).max() < 1e-4
+    T = np.array([0.5 * v @ model.evaluate(q, what=("M",)).M @ v for q, v in zip(Q2, V2)])
+    Ue, _ = _core.beam_strain_energy(model.core, link_beams(model), Q2)
+    P = np.einsum("ij,ij->i", Ub, V2 @ np.asarray(model.A))
+    W = np.concatenate([[0.0], np.cumsum(0.5 * (P[1:] + P[:-1]) * np.diff(tb))])
+    assert np.abs(W - (T + Ue - T[0] - Ue[0])).max() < 1e-5 * np.abs(W).max()
