@@ -23,6 +23,7 @@ import scipy.linalg as sla
 
 import umdms
 from umdms import _core
+from umdms.cli import FLEXIBLE_SOLVE
 from umdms.examples.flexible_cart_arms import (flexible_cart_arms, flexible_cart_arms_data,
                                                flexible_cart_arms_initial_configuration,
                                                flexible_cart_arms_problem, link_beams, link_nodes, _section)
@@ -31,8 +32,7 @@ from umdms.model import ModelBuilder, fixed
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from independent_bdf2 import bdf2_replay  # noqa: E402  (verification code, shared with the tests)
 
-IPOPT = {"tol": 1e-4}  # the overall tolerance; the constraint tolerance stays 1e-6 (see docs/flexible.md §2)
-MAX_ITER = 300  # n = 2 and the damped model need more than the default 100 iterations at tol 1e-4
+MAX_ITER = 300  # the L-BFGS comparison runs need more than the default 100 iterations
 REQUEST = _core.MASS | _core.FORCES | _core.CONSTRAINTS | _core.CONSTRAINT_RATE
 
 
@@ -145,22 +145,23 @@ def study_zero_dynamics(n: int) -> dict:
 
 
 # ---------------------------------------------------------------------------------------------- §2
-def dms(n: int, damping: float = 0.0, N: int = 80, M: int = 5):
+def dms(n: int, damping: float = 0.0, N: int = 80, M: int = 5, hessian: str = "auto", tol: float = 1e-6):
+    """DMS with the CLI's Newton settings; hessian="auto" is the Gauss–Newton SQP on this objective."""
     problem = flexible_cart_arms_problem(n, damping=damping)
     t = time.perf_counter()
-    sol = umdms.solve_dms(problem, N=N, M=M, rho_inf=0.8, threads=2, ipopt_options=IPOPT, progress=False,
-                          max_iter=MAX_ITER)
+    sol = umdms.solve_dms(problem, N=N, M=M, rho_inf=0.8, threads=2, progress=False, max_iter=MAX_ITER,
+                          hessian=hessian, ipopt_options={"tol": tol}, **FLEXIBLE_SOLVE)
     return problem, sol, time.perf_counter() - t
 
 
 def study_dms(n: int):
-    header(f"§2 DMS solve (n = {n}, N = 80, M = 5, rho_inf = 0.8, 2 threads, tol 1e-4, constr_viol_tol 1e-6, "
-           f"max_iter {MAX_ITER})")
+    header(f"§2 DMS solve (n = {n}, N = 80, M = 5, rho_inf = 0.8, 2 threads, tol 1e-6, Gauss-Newton SQP, "
+           f"Newton tol {FLEXIBLE_SOLVE['newton_tol']:g}, max_iter {MAX_ITER})")
     problem, sol, wall = dms(n)
     err = sol.output_error()
     p = peaks(sol)
     print(f"success {sol.success} (status {sol.status}: {sol.message}); iterations {sol.iterations}; "
-          f"J = {sol.objective:.7g} J s; time {wall:.2f} s (solver-reported total {sol.timings.get('total', float('nan')):.2f} s)")
+          f"J = {sol.objective:.9g} J s; time {wall:.2f} s (solver-reported total {sol.timings.get('total', float('nan')):.2f} s)")
     print(f"output error: nodes {err['nodes_max']:.3g} m, dense {err['dense_max']:.3g} m")
     print(f"peak |inputs|: F {p['F']:.4g} N, T1 {p['T1']:.4g} N m, T2 {p['T2']:.4g} N m")
     print(f"peak |tip rotation| {p['rotation']:.4g} rad, peak |tip deflection| {p['deflection']:.4g} m, "
@@ -168,6 +169,11 @@ def study_dms(n: int):
     d = deformation(sol.model, sol.q)
     print(f"at tf: tip rotation {d['rotation'][-1]:.3g} rad, deflection {d['deflection'][-1]:.3g} m; "
           f"peak axial stretch {np.abs(d['axial']).max():.3g} m")
+    print("the same with the L-BFGS SQP (hessian='limited-memory'):")
+    for tol in (1e-6, 1e-4):
+        _, lb, wall_lb = dms(n, hessian="limited-memory", tol=tol)
+        print(f"  tol {tol:g}: success {lb.success} ({lb.message[:90]}), {lb.iterations} it, {wall_lb:.2f} s, "
+              f"J = {lb.objective:.9g}, peak F {peaks(lb)['F']:.6g} N", flush=True)
     return problem, sol
 
 
@@ -180,7 +186,7 @@ def study_convergence(counts):
         p = peaks(sol)
         rows.append((n, sol, p, wall))
         print(f"n = {n:2d} (r = {sol.model.nq}): success {sol.success}, {sol.iterations} it, {wall:.1f} s, "
-              f"J = {sol.objective:.6g}; F {p['F']:.5g}, T1 {p['T1']:.5g}, T2 {p['T2']:.5g}; rotation {p['rotation']:.5g} rad, "
+              f"J = {sol.objective:.9g}; F {p['F']:.5g}, T1 {p['T1']:.5g}, T2 {p['T2']:.5g}; rotation {p['rotation']:.5g} rad, "
               f"deflection {p['deflection']:.5g} m, U {p['U']:.5g} J", flush=True)
     keys = ["F", "T1", "T2", "rotation", "deflection", "U"]
     print("relative change from n to 2n: " + ", ".join(keys))
@@ -360,7 +366,7 @@ def main(argv=None) -> int:
     zd = study_zero_dynamics(8)
     problem, sol = study_dms(8)
     save_figures(sol, out)
-    study_convergence((2, 4) if args.quick else (2, 4, 8, 16))
+    study_convergence((2, 4) if args.quick else (2, 4, 8, 16, 32))
     try:
         study_stable_inversion(8, 1e-4)
     except ValueError as exc:

@@ -12,7 +12,7 @@ import pytest
 
 import umdms
 from umdms import _core
-from umdms.cli import FLEXIBLE_OPTIONS, main
+from umdms.cli import FLEXIBLE_SOLVE, main
 from umdms.examples import (flexible_cart_arms, flexible_cart_arms_data, flexible_cart_arms_initial_configuration,
                             flexible_cart_arms_problem)
 from umdms.examples.flexible_cart_arms import link_beams, link_nodes, tip_rotation
@@ -125,15 +125,16 @@ def test_bad_arguments():
 @pytest.mark.slow
 @pytest.mark.parametrize("n", [4, 8])
 def test_dms_solves_the_flexible_benchmark_and_a_finer_replay_tracks_the_path(n):
-    """DMS from the rigid-motion guess (N = 80, M = 5, ρ∞ = 0.8; the CLI's optimality tolerance, the
-    constraints at 1e-6): the outputs at the nodes to rounding; the strip starts and ends near rest
+    """DMS from the rigid-motion guess (N = 80, M = 5, ρ∞ = 0.8, tol 1e-6; the CLI's Newton settings, the
+    Gauss–Newton SQP that "auto" picks, in at most 10 iterations): the outputs at the nodes to rounding; the strip starts and ends near rest
     (its strain energy at t0 and tf below 1 % of the peak); a replay of the inputs with 4 times smaller
     steps, which shares no node values with the NLP, keeps the tip within 1e-4 m of y_d; and so does an
     independent BDF2 replay, which converges to the generalized-α one and balances the energy."""
     problem = flexible_cart_arms_problem(n)
     model = problem.model
-    sol = umdms.solve_dms(problem, N=80, M=5, rho_inf=0.8, threads=2, progress=False, ipopt_options=FLEXIBLE_OPTIONS)
+    sol = umdms.solve_dms(problem, N=80, M=5, rho_inf=0.8, threads=2, progress=False, **FLEXIBLE_SOLVE)
     assert sol.success, sol.message
+    assert sol.iterations <= 10 and sol.settings["hessian"] == "gauss-newton" and sol.settings["tol"] == 1e-6
     err = sol.output_error()
     assert err["nodes_max"] < 1e-9 and err["dense_max"] < 1e-4
     U, _ = _core.beam_strain_energy(model.core, link_beams(model), sol.q)

@@ -67,6 +67,24 @@ void bind_shooting(py::module_& m) {
           "x"_a, "with_jacobian"_a = true,
           "Constraints c, Jacobian values jac (nnz), objective f and gradient at x; report fields.")
       .def(
+          "objective_hessian",
+          [](const ShootingNLP& p, const Eigen::Ref<const Vec>& x) {
+            bind::check_vector(x, p.n_variables(), "x");
+            const Index nx = p.n_variables() / (p.settings().N + 1);
+            Mat blocks(p.n_variables(), nx);
+            p.objective_hessian(x, blocks);
+            py::array_t<double> out({static_cast<py::ssize_t>(p.settings().N + 1), static_cast<py::ssize_t>(nx),
+                                     static_cast<py::ssize_t>(nx)});
+            auto o = out.mutable_unchecked<3>();
+            for (py::ssize_t k = 0; k <= p.settings().N; ++k)
+              for (Index i = 0; i < nx; ++i)
+                for (Index j = 0; j < nx; ++j) o(k, i, j) = blocks(k * nx + i, j);
+            return out;
+          },
+          "x"_a,
+          "The Gauss-Newton Hessian of the objective at x, node by node: (N+1, 2r+s, 2r+s), exact for squared "
+          "linear terms, without the stress term for strain energy (positive semidefinite).")
+      .def(
           "dense",
           [](ShootingNLP& p, const Eigen::Ref<const Vec>& x) {
             bind::check_vector(x, p.n_variables(), "x");

@@ -380,6 +380,22 @@ double beam_strain_energy(const Model& model, const std::vector<int>& beams, con
   return U;
 }
 
+void beam_strain_energy_hessian(const Model& model, const std::vector<int>& beams, const Eigen::Ref<const Vec>& q,
+                                double scale, Eigen::Ref<Mat> hessian) {
+  const auto& items = model.description().items<Beam>();
+  for (int k : beams) {
+    const Beam& b = items[k];
+    const Local<6> L(b.coords(), q, q, q);
+    const BeamStrains st(b, L.q, false);
+    const LMat<6, 6> He = (scale * b.length) * (st.G.transpose() * beam_stiffness(b).asDiagonal() * st.G);
+    for (int i = 0; i < 6; ++i) {
+      if (!L.c[i].is_free()) continue;
+      for (int j = 0; j < 6; ++j)
+        if (L.c[j].is_free()) hessian(L.c[i].index, L.c[j].index) += He(i, j);
+    }
+  }
+}
+
 void structural_sums(const Model& model, double t, ModelData& sums) {
   const Index r = model.nq(), m = model.n_constraints();
   ModelData d(model);

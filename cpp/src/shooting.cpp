@@ -64,6 +64,27 @@ double evaluate_objective(const Model& model, const std::vector<ObjectiveTerm>& 
   return f;
 }
 
+void objective_hessian(const Model& model, const std::vector<ObjectiveTerm>& terms, const NodeLayout& layout,
+                       double h, const Eigen::Ref<const Vec>& x, Eigen::Ref<Mat> blocks) {
+  const Index r = model.nq(), s = model.n_inputs(), nx = 2 * r + s;
+  const int n = layout.last;
+  blocks.setZero();
+  for (const ObjectiveTerm& term : terms) {
+    for (int k = 0; k <= n; ++k) {
+      const double w = term.weight * (term.terminal ? (k == n ? 1.0 : 0.0) : (k == 0 || k == n ? 0.5 * h : h));
+      if (w == 0.0) continue;
+      auto block = blocks.middleRows(k * nx, nx);
+      const Index oq = k * layout.stride + layout.q;
+      if (term.is_energy()) {
+        beam_strain_energy_hessian(model, term.beams, x.segment(oq, r), w, block.topLeftCorner(r, r));
+        continue;
+      }
+      // a is ordered (q, v, u) as the block is
+      block.noalias() += (2.0 * w) * term.a * term.a.transpose();
+    }
+  }
+}
+
 ShootingNLP::ShootingNLP(std::shared_ptr<const Model> model, const ShootingSettings& settings, const Mat& y_d,
                          std::vector<ObjectiveTerm> objective)
     : model_(std::move(model)),
@@ -225,6 +246,10 @@ ShootingReport ShootingNLP::evaluate(const Eigen::Ref<const Vec>& x, Eigen::Ref<
 double ShootingNLP::objective(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> grad) const {
   grad.setZero();
   return evaluate_objective(*model_, objective_, NodeLayout{n_x_, 0, r_, 2 * r_, set_.N}, h_s_, x, grad);
+}
+
+void ShootingNLP::objective_hessian(const Eigen::Ref<const Vec>& x, Eigen::Ref<Mat> blocks) const {
+  umdms::objective_hessian(*model_, objective_, NodeLayout{n_x_, 0, r_, 2 * r_, set_.N}, h_s_, x, blocks);
 }
 
 ShootingReport ShootingNLP::dense(const Eigen::Ref<const Vec>& x, StepStates& traj) {

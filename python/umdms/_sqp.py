@@ -25,6 +25,14 @@ divergence test are here too.
 
 There is no globalization beyond halving a step whose evaluation fails: callers fall back to Ipopt's
 filter line search when this returns a failure.
+
+With ``hessian`` (the objective's Gauss–Newton Hessian, block-diagonal over the NLP's nodes) the
+iteration is a Gauss–Newton SQP instead: B = H(x) + σ I (σ = GAUSS_NEWTON_SIGMA, scaled units) at
+every iterate, no quasi-Newton pairs. Why: a strain-energy objective has curvatures that differ by
+EA L²/EI ≈ 2e5 per element, which a few L-BFGS pairs on σ I cannot represent (docs/flexible.md §2);
+the constraint curvature it neglects is small where the objective measures a deformation that the
+constraints nearly fix. The KKT solve stays the range-space one, in the variables x̃ = Lᵀ x of the
+per-node Cholesky factor L Lᵀ = B (:class:`_NodeMetric`), where B is the identity.
 """
 from __future__ import annotations
 
@@ -49,6 +57,11 @@ _OURS = ("refine", "max_step_halvings", "least_squares_test")
 IPOPT_NAMES = tuple(k for k in DEFAULTS if k not in _OURS)
 # The least and greatest value of each of ours (Ipopt's are checked as Ipopt documents them).
 _OUR_RANGE = {"refine": (0, None), "max_step_halvings": (0, None), "least_squares_test": (0, 1)}
+# The regularization of the Gauss–Newton Hessian (scaled units): B = H + σ I must be positive definite
+# for the range-space KKT solve, and σ is the curvature given to directions the objective does not
+# see (velocities, inputs). On the flexible benchmark (n = 2 … 16) any σ from 1e-8 to 1e-3 converges in
+# 4–11 iterations; 1e-1 takes 56 at n = 8, and below 1e-6 the KKT solve needs extended precision.
+GAUSS_NEWTON_SIGMA = 1e-6
 _MESSAGES = STATUS  # the same statuses, worded as Ipopt words them
 # Status −3 has two causes here: the KKT solve failed (Ipopt's linear algebra may still succeed), or
 # the iteration reached points where the NLP cannot be evaluated (Ipopt's full steps would retrace
@@ -95,6 +108,70 @@ class _Memory:
         return self.sigma, np.hstack([self.sigma * S, Y]), C_inv
 
 
+class _NodeMetric:
+    """The change of variables x = P x̃, P = L⁻ᵀ block-diagonal over the nodes (B = L Lᵀ per node), that
+    turns the KKT system with B = H + σ I into one with the identity: J̃ = J P, g̃ = Pᵀ g, dx = P dx̃.
+    Only the coordinates where some node's H has an entry (``active``) get a dense block; the others
+    scale by 1/√σ. J̃'s pattern: J's entries in inactive columns, and every (row, active column) of a
+    node whose active columns the row touches."""
+
+    def __init__(self, m: int, rows: np.ndarray, cols: np.ndarray, n_nodes: int, block: int,
+                 active: np.ndarray) -> None:
+        self.nb, self.nx = n_nodes, block
+        self.active = np.flatnonzero(active)
+        na = len(self.active)
+        position = np.full(block, -1)
+        position[self.active] = np.arange(na)
+        node, local = np.divmod(cols, block)
+        self.dense_t = np.flatnonzero(position[local] >= 0)  # J triplets in active columns
+        self.sparse_t = np.flatnonzero(position[local] < 0)
+        # per node, the rows touching its active columns, numbered 0 … R_k − 1
+        key = node[self.dense_t] * (m + 1) + rows[self.dense_t]
+        uniq, inverse = np.unique(key, return_inverse=True)
+        u_node, u_row = np.divmod(uniq, m + 1)
+        first = np.searchsorted(u_node, np.arange(n_nodes))
+        row_pos = np.arange(len(uniq)) - first[u_node]
+        self.R = int(row_pos.max()) + 1 if len(uniq) else 0
+        self.t_node, self.t_row, self.t_col = node[self.dense_t], row_pos[inverse], position[local[self.dense_t]]
+        self.u_node, self.u_pos = u_node, row_pos
+        self.rows = np.concatenate([rows[self.sparse_t], np.repeat(u_row, na)]).astype(np.int32)
+        self.cols = np.concatenate([cols[self.sparse_t],
+                                    (u_node[:, None] * block + self.active[None, :]).ravel()]).astype(np.int32)
+        self.scale_sparse = np.ones(len(self.sparse_t))
+        self.local_sparse = local[self.sparse_t]
+        self.P = np.zeros((n_nodes, na, na))
+        self.p_diag = 1.0
+
+    def update(self, H: np.ndarray, sigma: float) -> bool:
+        """P from the node blocks H (n_nodes, block, block) and σ; False where some H + σ I is not
+        positive definite."""
+        A = H[:, self.active[:, None], self.active[None, :]] + sigma * np.eye(len(self.active))
+        try:
+            L = np.linalg.cholesky(A)
+        except np.linalg.LinAlgError:
+            return False
+        self.P = np.linalg.inv(L).transpose(0, 2, 1)  # L⁻ᵀ, per node
+        self.p_diag = 1.0 / math.sqrt(sigma)
+        return True
+
+    def jacobian(self, jac: np.ndarray) -> np.ndarray:
+        """The values of J̃ = J P in the pattern (rows, cols)."""
+        D = np.zeros((self.nb, self.R, len(self.active)))
+        np.add.at(D, (self.t_node, self.t_row, self.t_col), jac[self.dense_t])
+        dense = np.matmul(D, self.P)[self.u_node, self.u_pos]
+        return np.concatenate([jac[self.sparse_t] * self.p_diag, dense.ravel()])
+
+    def transpose_times(self, g: np.ndarray) -> np.ndarray:  # Pᵀ g
+        G = g.reshape(self.nb, self.nx) * self.p_diag
+        G[:, self.active] = np.einsum("kij,ki->kj", self.P, g.reshape(self.nb, self.nx)[:, self.active])
+        return G.ravel()
+
+    def times(self, d: np.ndarray) -> np.ndarray:  # P d
+        X = d.reshape(self.nb, self.nx) * self.p_diag
+        X[:, self.active] = np.einsum("kij,kj->ki", self.P, d.reshape(self.nb, self.nx)[:, self.active])
+        return X.ravel()
+
+
 def check_options(options: Mapping[str, Any]) -> dict[str, Any]:
     """The values of options named in DEFAULTS, checked: Ipopt's as Ipopt documents them
     (umdms._ipopt_options), ours as integers in their range; other keys pass unchanged. Raises
@@ -113,10 +190,14 @@ def check_options(options: Mapping[str, Any]) -> dict[str, Any]:
 def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable[[np.ndarray], Mapping[str, Any]],
           x0: np.ndarray, options: Optional[Mapping[str, Any]] = None,
           intermediate: Optional[Callable[[int, float, float, float, np.ndarray], bool]] = None,
-          threads: int = 1) -> tuple[int, np.ndarray, float, str]:
+          threads: int = 1, hessian: Optional[Callable[[np.ndarray], np.ndarray]] = None,
+          n_nodes: int = 0) -> tuple[int, np.ndarray, float, str]:
     """Same contract as :func:`umdms.nlp.ipopt_solve` (evaluate, intermediate, the returned (status, x, f,
     message) with Ipopt's status codes; −3 when the KKT solve fails); ``options`` are keys of
-    :data:`DEFAULTS`; ``threads`` for the KKT factorization. Raises ValueError for an unknown option."""
+    :data:`DEFAULTS`; ``threads`` for the KKT factorization. ``hessian``: x ↦ the objective's
+    Gauss–Newton Hessian as (n_nodes, n/n_nodes, n/n_nodes) node blocks (x is n_nodes blocks of
+    variables); with it the iteration is the Gauss–Newton SQP of the module's docstring. Raises
+    ValueError for an unknown option."""
     opts = dict(DEFAULTS)
     for key, value in check_options(options or {}).items():
         if key not in DEFAULTS:
@@ -147,6 +228,19 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
     def jt(jac_values: np.ndarray, y: np.ndarray) -> np.ndarray:  # Jᵀy for any J values of the pattern
         return _core.EqualityKKT.transpose_times(rows32, cols32, jac_values, y, n)
 
+    metric, kkt_gn = None, None
+    if hessian is not None:
+        block = n // n_nodes
+        H = df * np.asarray(hessian(x))
+        active = np.abs(H).max(axis=(0, 2)) > 0
+        if not active.any():  # no curvature to use: the L-BFGS iteration
+            hessian = None
+    if hessian is not None:
+        metric = _NodeMetric(m, rows32, cols32, n_nodes, block, active)
+        try:
+            kkt_gn = _core.EqualityKKT(m, n, metric.rows, metric.cols, threads)
+        except ValueError as exc:
+            return -3, x, float(out["f"]), f"{_MESSAGES[-3]} {exc}"
     previous: Optional[tuple[np.ndarray, np.ndarray, np.ndarray]] = None  # (step, g, J values) before it
     acceptable = 0
     f, g, c, jac = scaled(out)
@@ -169,7 +263,7 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
         recalculated = previous is not None and float(np.abs(c).sum()) < opts["recalc_y_feas_tol"]
         if recalculated:
             lam = kkt.least_squares_multipliers(g, int(opts["refine"]))
-        if previous is not None:
+        if previous is not None and metric is None:
             step, g_old, jac_old = previous
             memory.update(step, g - g_old + jt(jac - jac_old, lam))
         def dual_infeasibility(y: np.ndarray) -> tuple[float, float]:
@@ -203,14 +297,21 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
             return 4, x, f / df, _MESSAGES[4]
         if it == opts["max_iter"]:
             return -1, x, f / df, _MESSAGES[-1]
-        sigma, W, C_inv = memory.compact()
-        if not kkt.set_hessian(sigma, W, C_inv):
-            memory.reset()  # a degenerate memory: start it again
-            kkt.set_hessian(1.0, np.zeros((n, 0)), np.zeros((0, 0)))
-        dx, lam_new, residual = kkt.solve(-g[:, None], -c[:, None], int(opts["refine"]))
+        if metric is not None:
+            dx, lam_new, residual = _gauss_newton_step(metric, kkt_gn, df * np.asarray(hessian(x)), g, c, jac,
+                                                       int(opts["refine"]))
+            if dx is None:
+                report_failed_iterate(it)
+                return -3, x, f / df, _MESSAGES[-3] + " The Gauss-Newton Hessian is not positive definite."
+        else:
+            sigma, W, C_inv = memory.compact()
+            if not kkt.set_hessian(sigma, W, C_inv):
+                memory.reset()  # a degenerate memory: start it again
+                kkt.set_hessian(1.0, np.zeros((n, 0)), np.zeros((0, 0)))
+            dx, lam_new, residual = kkt.solve(-g[:, None], -c[:, None], int(opts["refine"]))
+            dx, lam_new = dx[:, 0], lam_new[:, 0]
         if not residual < 1e-10:
             return -3, x, f / df, _MESSAGES[-3] + f" The KKT solve has a backward error of {residual:.1e}."
-        dx, lam_new = dx[:, 0], lam_new[:, 0]
         for _ in range(int(opts["max_step_halvings"]) + 1):
             out_new = evaluate(x + dx)
             if out_new["ok"]:
@@ -222,3 +323,14 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
         x, lam = x + dx, lam_new
         f, g, c, jac = scaled(out_new)
     return -1, x, f / df, _MESSAGES[-1]  # pragma: no cover - the loop returns at it == max_iter
+
+
+def _gauss_newton_step(metric: _NodeMetric, kkt: Any, H: np.ndarray, g: np.ndarray, c: np.ndarray,
+                       jac: np.ndarray, refine: int) -> tuple[Optional[np.ndarray], np.ndarray, float]:
+    """(dx, λ, backward error) of the KKT system with B = H + σ I, solved in x̃ = Lᵀ x; dx is None where
+    B is not positive definite or J̃ cannot be factored."""
+    if not metric.update(H, GAUSS_NEWTON_SIGMA) or not kkt.factorize(metric.jacobian(jac)):
+        return None, np.zeros(0), math.inf
+    kkt.set_hessian(1.0, np.zeros((len(g), 0)), np.zeros((0, 0)))
+    dxt, lam, residual = kkt.solve(-metric.transpose_times(g)[:, None], -c[:, None], refine)
+    return metric.times(dxt[:, 0]), lam[:, 0], residual

@@ -16,10 +16,12 @@ from ._io import atomic_write, check_writable
 from .statics import zero_dynamics_poles
 
 EXAMPLES = ("cart-three-arms", "flexible-cart-arms")
-# The flexible benchmark's optimality tolerance (Ipopt's overall "tol"; the constraints keep --tol): the
-# L-BFGS Hessian of the stiff strain energy brings the dual infeasibility down slowly, and a full-step
-# iteration asked for 1e-6 there wanders off an optimum it has already reached (docs/flexible.md).
-FLEXIBLE_OPTIONS = {"tol": 1e-4}
+# The flexible benchmark's integrator Newton settings. A Newton tolerance of 1e-13 (length units, scaled
+# by the axial stiffness) keeps the stiff rotations' end velocities smooth to 3e-7 rad/s; at 1e-12
+# their rounding is 5e-6, above the constraint tolerance, and the SQP needs 32 iterations instead of 6
+# (n = 8). 100 iterations let the step's Newton recover from the first NLP step's strained strip
+# (n = 16: 103 over 5 steps). docs/flexible.md §2.
+FLEXIBLE_SOLVE = {"newton_tol": 1e-13, "newton_max_iter": 100}
 
 
 def _check(name: str) -> int:
@@ -99,7 +101,7 @@ def _solve(args: argparse.Namespace) -> int:
         check_writable(path)
     sol = solve_dms(problem, N=args.N, M=args.M, rho_inf=args.rho_inf, threads=args.threads, tol=args.tol,
                     max_iter=args.max_iter, progress=not args.quiet, line_search=args.line_search,
-                    nlp_solver=args.nlp_solver, ipopt_options=FLEXIBLE_OPTIONS if flexible else None)
+                    nlp_solver=args.nlp_solver, **(FLEXIBLE_SOLVE if flexible else {}))
     sol.save(out / "solution.npz")
     _write_json(out / "summary.json", sol.summary())
     pngs = save_plots(sol, out)

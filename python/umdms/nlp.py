@@ -23,7 +23,8 @@ from ._ipopt_options import STATUS, check_value
 from .solution import Solution
 
 __all__ = ["run_nlp", "NLPRun", "ipopt_solve", "check_options", "check_solver_args", "resolve_nlp_solver",
-           "check_size", "shooting_memory", "transcription_memory", "nlp_solution", "LINE_SEARCH", "NLP_SOLVERS", "DEFAULT_IPOPT_OPTIONS",
+           "check_size", "shooting_memory", "transcription_memory", "nlp_solution", "LINE_SEARCH", "NLP_SOLVERS", "HESSIANS",
+           "resolve_hessian", "DEFAULT_IPOPT_OPTIONS",
            "STATUS"]
 
 # Options whose value would make the driver lie or crash: we give Ipopt no Hessian, and only MUMPS
@@ -46,6 +47,10 @@ LINE_SEARCH = {"auto": ({"accept_every_trial_step": "yes"}, {}), "none": ({"acce
 # same iterates; Ipopt takes over where it fails), or "auto": the SQP unless the call asks for Ipopt
 # itself (line_search="filter", or an ipopt_options key the SQP does not share).
 NLP_SOLVERS = ("auto", "ipopt", "sqp")
+# hessian: "limited-memory" (Ipopt's L-BFGS, in Ipopt and in the SQP), "gauss-newton" (the SQP with the
+# objective's Gauss–Newton Hessian, umdms._sqp), or "auto": "gauss-newton" where the objective holds a
+# strain-energy term and the SQP runs, whose stiff curvatures L-BFGS cannot learn (docs/flexible.md §2).
+HESSIANS = ("auto", "limited-memory", "gauss-newton")
 # The Ipopt options the SQP understands too (as in ipopt_options); the others only reach Ipopt.
 _SQP_SHARED = _sqp.IPOPT_NAMES
 _QUIET = {"sb": "yes", "print_level": 0}
@@ -165,6 +170,20 @@ def resolve_nlp_solver(nlp_solver: str, line_search: str, options: Mapping[str, 
     if nlp_solver != "auto":
         return nlp_solver
     return "sqp" if line_search != "filter" and all(k in _SQP_SHARED for k in options) else "ipopt"
+
+
+def resolve_hessian(hessian: Any, nlp_solver: str, has_strain_energy: bool) -> str:
+    """The checked ``hessian`` argument for the resolved ``nlp_solver`` (HESSIANS): "auto" →
+    "gauss-newton" where the objective has a strain-energy term and the SQP runs. ValueError for an
+    unknown value, or "gauss-newton" with Ipopt (which gets no Hessian from us)."""
+    if not isinstance(hessian, str) or hessian not in HESSIANS:
+        raise ValueError(f"hessian must be one of {list(HESSIANS)}, got {hessian!r}")
+    if hessian == "auto":
+        return "gauss-newton" if has_strain_energy and nlp_solver == "sqp" else "limited-memory"
+    if hessian == "gauss-newton" and nlp_solver != "sqp":
+        raise ValueError("hessian='gauss-newton' is the SQP's: it needs nlp_solver='sqp' (or 'auto' without "
+                         "Ipopt-only options and with line_search other than 'filter')")
+    return hessian
 
 
 def _kkt_group(nlp: Any) -> tuple[int, int]:
@@ -388,22 +407,24 @@ class NLPRun:
 
 def run_nlp(nlp: Any, x0: np.ndarray, n_blocks: int, block: int, internal: np.ndarray, r: int, tol: float,
             max_iter: int, options: Mapping[str, Any], progress: bool, banner: str, line_search: str = "auto",
-            label: str = "umdms", nlp_solver: str = "ipopt", threads: int = 1) -> NLPRun:
+            label: str = "umdms", nlp_solver: str = "ipopt", threads: int = 1,
+            hessian: Optional[Callable[[np.ndarray], np.ndarray]] = None) -> NLPRun:
     """Ipopt or the SQP on an NLP object; x is n_blocks blocks of `block` values starting with q (r).
     ``line_search`` (see LINE_SEARCH): with "auto" a failed full-step solve is repeated from x0 with
     Ipopt's filter. ``options`` are Ipopt's (checked by check_options); the SQP takes those of
     _SQP_SHARED from them. ``max_iter`` bounds the iterations of all attempts together: a retry gets
     what the attempts before it left. BLAS runs on one thread meanwhile: its pool's threads would spin
     on the cores the evaluation's OpenMP threads need, which slows the evaluations and more than doubles
-    the KKT work (measured: docs/performance.md §6)."""
+    the KKT work (measured: docs/performance.md §6). ``hessian``: the objective's Gauss–Newton Hessian
+    in n_blocks node blocks, for the SQP (umdms._sqp.solve); Ipopt's attempts use its L-BFGS."""
     with threadpool_limits(limits=1, user_api="blas"):
         return _attempts(nlp, x0, n_blocks, block, internal, r, tol, max_iter, options, progress, banner,
-                         line_search, label, nlp_solver, threads)
+                         line_search, label, nlp_solver, threads, hessian)
 
 
 def _attempts(nlp: Any, x0: np.ndarray, n_blocks: int, block: int, internal: np.ndarray, r: int, tol: float,
               max_iter: int, options: Mapping[str, Any], progress: bool, banner: str, line_search: str, label: str,
-              nlp_solver: str, threads: int) -> NLPRun:
+              nlp_solver: str, threads: int, hessian: Optional[Callable[[np.ndarray], np.ndarray]]) -> NLPRun:
     rows, cols = nlp.jacobian_structure()
     eval_time, evaluations, notes, message, status = 0.0, 0, [], "", 0
     used, history = 0, []
@@ -426,7 +447,8 @@ def _attempts(nlp: Any, x0: np.ndarray, n_blocks: int, block: int, internal: np.
         previous = "the SQP" if solver == "sqp" else "full steps" if full_steps else "the filter"
         driver = _Driver(nlp, progress, internal, n_blocks - 1, block, r)
         if progress:
-            print(banner + (", SQP" if solver == "sqp" else ", Ipopt"), flush=True)
+            print(banner + ((", SQP (Gauss-Newton)" if hessian is not None else ", SQP") if solver == "sqp"
+                            else ", Ipopt"), flush=True)
         driver.t_start = time.perf_counter()
         budget = max_iter - used
         ours = {"tol": tol, "constr_viol_tol": tol}
@@ -434,7 +456,7 @@ def _attempts(nlp: Any, x0: np.ndarray, n_blocks: int, block: int, internal: np.
             settings = {**ours, "max_iter": budget,
                         **{k: v for k, v in options.items() if k in _SQP_SHARED and k != "max_iter"}}
             status, x, f_opt, message = _sqp.solve(nlp.n_variables, nlp.n_constraints, rows, cols, driver.evaluate,
-                                                   x0, settings, driver.intermediate, threads)
+                                                   x0, settings, driver.intermediate, threads, hessian, n_blocks)
         else:
             settings = {**_QUIET, **ours, **DEFAULT_IPOPT_OPTIONS, **extra, **_FIXED_OPTIONS, **options,
                         "max_iter": budget}

@@ -11,8 +11,8 @@ import numpy as np
 from . import _core
 from ._checks import available_cores, finite_number, flag, newton_iterations, thread_count
 from .integrator import check_constraint_rank, check_equilibrium_path
-from .nlp import (DEFAULT_IPOPT_OPTIONS, NLP_SOLVERS, check_size, check_solver_args, nlp_solution,  # noqa: F401
-                  resolve_nlp_solver, run_nlp, shooting_memory)
+from .nlp import (DEFAULT_IPOPT_OPTIONS, HESSIANS, NLP_SOLVERS, check_size, check_solver_args,  # noqa: F401
+                  nlp_solution, resolve_hessian, resolve_nlp_solver, run_nlp, shooting_memory)
 from .problem import InverseDynamicsProblem
 from .solution import Solution
 
@@ -80,7 +80,8 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
               threads: Optional[int] = None, tol: float = 1e-6, max_iter: int = 100, initial_guess: str = "rigid",
               warm_start: Optional[Solution] = None, progress: bool = True,
               ipopt_options: Optional[Mapping[str, Any]] = None, newton_tol: float = 1e-12,
-              newton_max_iter: int = 25, line_search: str = "auto", nlp_solver: str = "auto") -> Solution:
+              newton_max_iter: int = 25, line_search: str = "auto", nlp_solver: str = "auto",
+              hessian: str = "auto") -> Solution:
     """Feedforward inputs by direct multiple shooting (paper sections 3–7).
 
     N shooting intervals of M generalized-α steps (ρ∞, h = (tf − t0)/(N M)); one evaluation per
@@ -110,6 +111,13 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     shares (``umdms._sqp.IPOPT_NAMES``, i.e. tol, constr_viol_tol, dual_inf_tol, max_iter, the
     acceptable_* stop, limited_memory_max_history and _max_skipping, nlp_scaling_max_gradient and
     _min_value, recalc_y_feas_tol, diverging_iterates_tol).
+    ``hessian``: "limited-memory" (the L-BFGS matrix above), "gauss-newton" (the SQP with the objective's
+    Gauss–Newton Hessian, exact for squared terms, without the stress term for strain energy, and no
+    quasi-Newton pairs: ``umdms._sqp``), or "auto" (default): "gauss-newton" where the objective holds a
+    strain-energy term and the SQP runs. The stiff curvatures of a beam's strain energy defeat L-BFGS
+    (the flexible benchmark: n = 2 and 16 elements do not converge, n = 8 needs tol 1e-4 and 29
+    iterations; Gauss–Newton: 4 to 9 iterations at tol 1e-6, docs/flexible.md §2). Ipopt, also as the
+    fallback of a failed SQP, uses L-BFGS.
 
     Returns a :class:`Solution`; a failed solve has ``success = False`` and says why. Raises TypeError
     or ValueError for bad arguments, and ValueError when the trajectory leaves the workspace (no
@@ -121,6 +129,7 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     rho, tol, max_iter, options = check_solver_args(rho_inf, tol, max_iter, initial_guess, ipopt_options,
                                                     line_search, nlp_solver)
     nlp_solver = resolve_nlp_solver(nlp_solver, line_search, options)
+    hessian = resolve_hessian(hessian, nlp_solver, any(t.kind == "strain_energy" for t in problem.terms))
     threads = thread_count(threads)
     newton_tol = finite_number(newton_tol, "newton_tol")
     if newton_tol <= 0:
@@ -152,7 +161,8 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     banner = (f"umdms DMS: N = {N}, M = {M}, h = {nlp.step:.4g} s, rho_inf = {rho}, threads = {threads}, "
               f"{nlp.n_variables} variables, {nlp.n_constraints} constraints, core {_core.build}")
     run = run_nlp(nlp, x0, N + 1, nx, problem.internal, r, tol, max_iter, options, progress, banner,
-                  line_search, "umdms DMS", nlp_solver, threads)
+                  line_search, "umdms DMS", nlp_solver, threads,
+                  nlp.objective_hessian if hessian == "gauss-newton" else None)
     success, message = run.status in (0, 1), run.message
 
     t_dense = time.perf_counter()
@@ -171,7 +181,8 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
              "y_desired": problem.trajectory(t)}
     settings = {"N": N, "M": M, "rho_inf": rho, "threads": threads, "tol": tol, "max_iter": max_iter,
                 "initial_guess": "warm_start" if warm_start is not None else initial_guess,
-                "newton_tol": newton_tol, "line_search": line_search, "h": nlp.step, "t0": problem.t0,
+                "newton_tol": newton_tol, "newton_max_iter": newton_max_iter, "line_search": line_search,
+                "hessian": hessian, "h": nlp.step, "t0": problem.t0,
                 "tf": problem.tf, "initial_objective": float(nlp.objective(x0)[0])}
     sol = nlp_solution(problem, "dms", run, nodes, steps, success, message, t_total, t_guess, t_dense, settings,
                        "umdms DMS", progress)

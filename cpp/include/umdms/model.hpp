@@ -407,6 +407,13 @@ void structural_sums(const Model& model, double t, ModelData& sums);
 double beam_strain_energy(const Model& model, const std::vector<int>& beams, const Eigen::Ref<const Vec>& q,
                           double scale, Eigen::Ref<Vec> grad);
 
+// Adds scale · Σ_e L Gₑᵀ C Gₑ (Gₑ = ∂e/∂q) to hessian (r × r): the Gauss–Newton part of ∂²U/∂q², positive
+// semidefinite. The exact Hessian adds Σ_e L (N ∂²ε/∂q² + Q ∂²γ/∂q²), which vanishes with the stress
+// resultants: at the strains of a link that stays elastic (1e-5 on the benchmark) it is that much
+// smaller. No allocation.
+void beam_strain_energy_hessian(const Model& model, const std::vector<int>& beams, const Eigen::Ref<const Vec>& q,
+                                double scale, Eigen::Ref<Mat> hessian);
+
 // A (r × s, zero on entry) from the input items of a validated description (evaluate.cpp).
 void assemble_input_matrix(const ModelDescription& description, Mat& A);
 

@@ -54,6 +54,14 @@ void check_objective(const Model& model, const std::vector<ObjectiveTerm>& terms
 double evaluate_objective(const Model& model, const std::vector<ObjectiveTerm>& terms, const NodeLayout& layout,
                           double h, const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> grad);
 
+// The Gauss–Newton Hessian of the same sum, node by node: blocks (n_x × n_x each, n_x = 2r + s) gets
+// weight ω_k (2 a aᵀ) for a squared linear term (exact) and weight ω_k ∂²U/∂q² without the stress
+// term (beam_strain_energy_hessian) for an energy term, in node k's block k·n_x … (k+1)·n_x − 1
+// (rows); blocks has (last + 1)·n_x rows and n_x columns and is overwritten. The objective couples no
+// two nodes, so this is its whole Hessian up to the beams' stress terms.
+void objective_hessian(const Model& model, const std::vector<ObjectiveTerm>& terms, const NodeLayout& layout,
+                       double h, const Eigen::Ref<const Vec>& x, Eigen::Ref<Mat> blocks);
+
 struct ShootingSettings {
   int N = 80, M = 5;
   double t0 = 0.0, tf = 1.0;
@@ -101,6 +109,9 @@ class ShootingNLP {
 
   // Objective and gradient only (no integration).
   double objective(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> grad) const;
+  // The objective's node blocks of its Gauss–Newton Hessian at x ((N + 1)·(2r + s) × (2r + s),
+  // objective_hessian).
+  void objective_hessian(const Eigen::Ref<const Vec>& x, Eigen::Ref<Mat> blocks) const;
 
   // Every step of every interval from the node values of x: traj gets N·M + 1 columns. At an interior
   // join the column holds the next node's value (the start of the next interval), not the integrated end
