@@ -196,36 +196,49 @@ def study_convergence(counts):
 
 
 # ---------------------------------------------------------------------------------------------- §4
-def study_stable_inversion(n: int, damping: float):
-    header(f"§4 stable inversion vs DMS on the damped model (n = {n}, damping {damping} s, h = 5 ms)")
-    model = flexible_cart_arms(n, damping=damping)
-    poles = umdms.statics.zero_dynamics_poles(model, flexible_cart_arms_initial_configuration(model))
-    print(f"damped zero dynamics: {int((poles.real > 0).sum())} unstable, {int((poles.real < 0).sum())} stable, "
-          f"min |Re p| = {np.abs(poles.real).min():.3g}")
-    problem = flexible_cart_arms_problem(n, damping=damping)
-    t = time.perf_counter()
-    si = umdms.solve_stable_inversion(problem, N=400, progress=False)
-    t_si = time.perf_counter() - t
-    _, sol, t_dms = dms(n, damping)
-    print(f"SI (N = 400): success {si.success} ({si.message}), {t_si:.1f} s, output error dense "
-          f"{si.output_error()['dense_max']:.3g} m")
-    print(f"DMS (N = 80, M = 5): success {sol.success}, {sol.iterations} it, {t_dms:.1f} s, output error dense "
-          f"{sol.output_error()['dense_max']:.3g} m")
+def compare_si_dms(si, sol, model) -> None:
+    """Peaks and histories of a stable inversion against a DMS solution on the same grid."""
     ps, pd = peaks(si), peaks(sol)
     for k in ("F", "T1", "T2", "rotation", "deflection", "U"):
-        print(f"  peak {k:10s}: SI {ps[k]:.5g}, DMS {pd[k]:.5g}, difference {100 * rel(pd[k], ps[k]):.2f} %")
-    if si.q.shape == sol.q.shape:
-        du = np.abs(si.u - sol.u).max(axis=0) / np.abs(si.u).max(axis=0)
-        dr = np.abs(deformation(model, si.q)["rotation"] - deformation(model, sol.q)["rotation"]).max()
-        print(f"  max |u_SI - u_DMS| / max|u_SI| over the grid: " + ", ".join(f"{x:.2e}" for x in du)
-              + f"; max |rotation difference| {dr:.3g} rad")
-        # where DMS and SI differ: the pre- and post-actuation phases that SI carries and DMS cannot
-        for lo, hi in ((0.0, 0.2), (0.2, 1.7), (1.7, 2.0)):
-            sel = (si.t >= lo - 1e-12) & (si.t <= hi + 1e-12)
-            d = np.abs(si.u[sel] - sol.u[sel]).max() / np.abs(si.u).max()
-            print(f"    on [{lo}, {hi}] s: max |u difference| / max|u_SI| = {d:.2e}; "
-                  f"max |T1_SI| there {np.abs(si.u[sel, 1]).max():.3g} N m")
-    return si, sol
+        print(f"  peak {k:10s}: SI {ps[k]:.7g}, DMS {pd[k]:.7g}, difference {100 * rel(pd[k], ps[k]):.2e} %")
+    if si.q.shape != sol.q.shape:
+        return
+    du = np.abs(si.u - sol.u).max(axis=0) / np.abs(si.u).max(axis=0)
+    ds, dd = deformation(model, si.q), deformation(model, sol.q)
+    print("  max |u_SI - u_DMS| / max|u_SI| over the grid: " + ", ".join(f"{x:.2e}" for x in du)
+          + f"; max |rotation difference| {np.abs(ds['rotation'] - dd['rotation']).max():.3g} rad, "
+          f"max |deflection difference| {np.abs(ds['deflection'] - dd['deflection']).max():.3g} m")
+    print(f"  tip rotation at t0: SI {ds['rotation'][0]:.3g} rad, DMS {dd['rotation'][0]:.3g} rad")
+
+
+def study_stable_inversion(n: int, damping: float):
+    header(f"§4 stable inversion vs DMS (n = {n}; N = 80, M = 5, h = 5 ms, rho_inf = 0.8)")
+    for d in (0.0, damping):
+        model = flexible_cart_arms(n, damping=d)
+        poles = umdms.statics.zero_dynamics_poles(model, flexible_cart_arms_initial_configuration(model))
+        print(f"damping {d:g} s: zero dynamics {int((poles.real > 1e-9 * np.abs(poles)).sum())} unstable, "
+              f"{int((poles.real < -1e-9 * np.abs(poles)).sum())} stable, {int((np.abs(poles.real) <= 1e-9 * np.abs(poles)).sum())} "
+              f"on the imaginary axis")
+        problem = flexible_cart_arms_problem(n, damping=d)
+        t = time.perf_counter()
+        si = umdms.solve_stable_inversion(problem, N=80, M=5, discretization="shooting", threads=2, progress=False,
+                                          **FLEXIBLE_SOLVE)
+        t_si = time.perf_counter() - t
+        _, sol, t_dms = dms(n, d)
+        print(f"SI, shooting: success {si.success} ({si.message}), {si.iterations} it, {t_si:.2f} s, resolved "
+              f"unstable poles {si.settings['resolved_unstable_poles']}, output error nodes "
+              f"{si.output_error()['nodes_max']:.3g} m, dense {si.output_error()['dense_max']:.3g} m")
+        print(f"DMS: success {sol.success}, {sol.iterations} it, {t_dms:.2f} s")
+        compare_si_dms(si, sol, model)
+    problem = flexible_cart_arms_problem(n, damping=damping)
+    t = time.perf_counter()
+    dt = umdms.solve_stable_inversion(problem, N=400, progress=False)
+    print(f"SI, transcription (damping {damping:g} s, N = 400): success {dt.success} ({dt.message[:120]}), "
+          f"{time.perf_counter() - t:.1f} s")
+    try:
+        umdms.solve_stable_inversion(flexible_cart_arms_problem(n), N=400, progress=False)
+    except ValueError as exc:
+        print(f"SI, transcription, undamped: refused ({exc})")
 
 
 # ---------------------------------------------------------------------------------------------- §5

@@ -76,6 +76,24 @@ def _warm_start_x(sol: Solution, t_nodes: np.ndarray) -> np.ndarray:
     return np.hstack(cols).ravel()
 
 
+def node_and_step_values(nlp: Any, problem: InverseDynamicsProblem, x: np.ndarray, t_nodes: np.ndarray,
+                         Y_nodes: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], str]:
+    """The node values of a shooting NLP's x and its steps replayed (``nlp.dense``, u linear between the
+    nodes), as Solution fields: (nodes, steps, the replay's error message or "")."""
+    model = problem.model
+    r, s = model.nq, model.n_inputs
+    N = len(t_nodes) - 1
+    dense = nlp.dense(x)
+    t = problem.t0 + nlp.step * np.arange(N * nlp.settings.M + 1)
+    X = x.reshape(N + 1, 2 * r + s)
+    u_dense = np.column_stack([np.interp(t, t_nodes, X[:, 2 * r + j]) for j in range(s)])
+    nodes = {"t_nodes": t_nodes, "q_nodes": X[:, :r].copy(), "v_nodes": X[:, r:2 * r].copy(),
+             "u_nodes": X[:, 2 * r:].copy(), "y_desired_nodes": Y_nodes}
+    steps = {"t": t, "q": dense["q"], "v": dense["v"], "u": u_dense, "lam": dense["lam"],
+             "y": _core.outputs(model.core, dense["q"]), "y_desired": problem.trajectory(t)}
+    return nodes, steps, "" if dense["ok"] else str(dense["message"])
+
+
 def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf: float = 0.8,
               threads: Optional[int] = None, tol: float = 1e-6, max_iter: int = 100, initial_guess: str = "rigid",
               warm_start: Optional[Solution] = None, progress: bool = True,
@@ -166,19 +184,11 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     success, message = run.status in (0, 1), run.message
 
     t_dense = time.perf_counter()
-    dense = nlp.dense(np.asarray(run.x))
-    if not dense["ok"]:
+    nodes, steps, replay_error = node_and_step_values(nlp, problem, np.asarray(run.x), t_nodes, Y_nodes)
+    if replay_error:
         success = False
-        message += f"; replaying the solution failed: {dense['message']}"
-    t = problem.t0 + nlp.step * np.arange(N * M + 1)
-    X = np.asarray(run.x).reshape(N + 1, nx)
-    u_dense = np.column_stack([np.interp(t, t_nodes, X[:, 2 * r + j]) for j in range(s)])
-    y = _core.outputs(model.core, dense["q"])
+        message += f"; replaying the solution failed: {replay_error}"
     t_dense = time.perf_counter() - t_dense
-    nodes = {"t_nodes": t_nodes, "q_nodes": X[:, :r].copy(), "v_nodes": X[:, r:2 * r].copy(),
-             "u_nodes": X[:, 2 * r:].copy(), "y_desired_nodes": Y_nodes}
-    steps = {"t": t, "q": dense["q"], "v": dense["v"], "u": u_dense, "lam": dense["lam"], "y": y,
-             "y_desired": problem.trajectory(t)}
     settings = {"N": N, "M": M, "rho_inf": rho, "threads": threads, "tol": tol, "max_iter": max_iter,
                 "initial_guess": "warm_start" if warm_start is not None else initial_guess,
                 "newton_tol": newton_tol, "newton_max_iter": newton_max_iter, "line_search": line_search,

@@ -15,12 +15,12 @@ The square system is solved by Newton with a sparse LU (Eigen) from the rigid mo
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import Any, Optional
 
 import numpy as np
 
-from . import _core
-from ._checks import flag
+from . import _core, _stable_inversion_shooting
+from ._checks import finite_number, flag, newton_iterations, thread_count
 from .integrator import check_constraint_rank
 from .problem import InverseDynamicsProblem
 from .nlp import check_size, check_solver_args
@@ -29,7 +29,9 @@ from .solution import Solution
 from .statics import zero_dynamics
 from .transcription import dt_node_width
 
-__all__ = ["solve_stable_inversion", "boundary_rows"]
+__all__ = ["solve_stable_inversion", "boundary_rows", "DISCRETIZATIONS"]
+
+DISCRETIZATIONS = ("transcription", "shooting")
 
 
 def _left_subspace(Az: np.ndarray, stable: bool) -> np.ndarray:
@@ -71,16 +73,39 @@ def _output_acceleration_row(model: Any, q0, v0, vd0, ydd0):
     return ev.D @ vd0 + ev.dDv_dq @ v0 - ydd0
 
 
-def solve_stable_inversion(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8, tol: float = 1e-9,
-                           max_iter: int = 30, progress: bool = True) -> Solution:
-    """Stable inverse of the problem's model and trajectory on N steps (the objective is not used).
+def solve_stable_inversion(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8,
+                           tol: Optional[float] = None, max_iter: int = 30, progress: bool = True, *,
+                           discretization: str = "transcription", M: int = 5, threads: Optional[int] = None,
+                           newton_tol: float = 1e-12, newton_max_iter: int = 25) -> Solution:
+    """Stable inverse of the problem's model and trajectory (the objective is not used).
+
+    ``discretization``: "transcription" (default): N steps of the direct transcription's
+    generalized-α formulas, the boundary rows from the continuous zero dynamics (this module's
+    docstring), Newton to |F|∞ ≤ tol (default 1e-9). "shooting": N intervals of M steps of the DMS
+    constraints, the boundary rows set only for the modes the step resolves
+    (:mod:`umdms._stable_inversion_shooting`), Newton to a scaled |F|∞ ≤ tol (default 1e-8), the
+    intervals integrated in parallel on ``threads`` with the integrator's ``newton_tol`` and
+    ``newton_max_iter`` (as in :func:`umdms.solve_dms`). Models with beams need "shooting": their stiff
+    modes make the transcription's Newton matrix singular to working precision (docs/flexible.md §4).
 
     Returns a :class:`Solution` (method "si"); ``success`` is False with a message if Newton does not
-    converge in ``max_iter`` iterations to |F|∞ ≤ tol.
+    converge in ``max_iter`` iterations.
     """
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")
+    if not isinstance(discretization, str) or discretization not in DISCRETIZATIONS:
+        raise ValueError(f"discretization must be one of {list(DISCRETIZATIONS)}, got {discretization!r}")
     check_constraint_rank(problem.model, problem.model.q_ref, "problem.model", y_d=problem.trajectory(problem.t0))
+    if discretization == "shooting":
+        N, M = check_size(problem.model, N, M)
+        rho, tol, max_iter, _ = check_solver_args(rho_inf, 1e-8 if tol is None else tol, max_iter, "rigid", None)
+        newton_tol = finite_number(newton_tol, "newton_tol")
+        if newton_tol <= 0:
+            raise ValueError("newton_tol must be > 0")
+        return _stable_inversion_shooting.solve(problem, N, M, rho, tol, max_iter, flag(progress, "progress"),
+                                                thread_count(threads), newton_tol,
+                                                newton_iterations(newton_max_iter, "newton_max_iter"))
+    tol = 1e-9 if tol is None else tol
     N, _ = check_size(problem.model, N, 1, "stable inversion", width=dt_node_width(problem.model))  # DT's NLP
     rho, tol, max_iter, _ = check_solver_args(rho_inf, tol, max_iter, "rigid", None)
     progress = flag(progress, "progress")
@@ -172,6 +197,7 @@ def solve_stable_inversion(problem: InverseDynamicsProblem, N: int = 240, rho_in
                    success=status == 0, status=status, message=message, iterations=len(history) - 1,
                    objective=float("nan"), history=history, timings={"total": total},
                    settings={"N": N, "M": 1, "rho_inf": rho, "tol": tol, "max_iter": max_iter, "h": h,
+                             "discretization": "transcription",
                              "t0": problem.t0, "tf": problem.tf})
     if progress:
         print(f"umdms SI: {'success' if sol.success else 'FAILED'} ({message}), {total:.3f} s", flush=True)
