@@ -136,7 +136,7 @@ def test_dms_solves_the_flexible_benchmark_and_a_finer_replay_tracks_the_path(n)
     assert sol.success, sol.message
     assert sol.iterations <= 10 and sol.settings["hessian"] == "gauss-newton" and sol.settings["tol"] == 1e-6
     err = sol.output_error()
-    assert err["nodes_max"] < 1e-9 and err["dense_max"] < 1e-4
+    assert err["nodes_max"] < 1e-9 and err["dense_max"] < 1e-5  # measured 3.1e-7, 3.2e-7
     U, _ = _core.beam_strain_energy(model.core, link_beams(model), sol.q)
     assert U[0] < 1e-2 * U.max() and U[-1] < 1e-2 * U.max()
     steps = 80 * 5 * 4
@@ -148,11 +148,11 @@ def test_dms_solves_the_flexible_benchmark_and_a_finer_replay_tracks_the_path(n)
     assert np.max(np.abs(sol.u_nodes[:, 0])) > 10.0  # the motion needs the inputs (the rigid guess has none)
 
     # The independent check: the same inputs through BDF2 on the DAE (no generalized-α code), at h = 0.5
-    # ms and 0.25 ms. It converges (outputs change by less than 1e-5 m from one to the other; n = 8
-    # measured 3.6e-6), its finer run agrees with generalized-α at the same step to 1e-5 m (measured
-    # 2.2e-6 and 3.4e-6 for n = 8 and 4), the outputs follow y_d to 1e-4 m (measured 4.6e-5: the true
-    # motion, against 2.6e-6 on the solve's own dense grid), and the input work equals the change of
-    # kinetic and strain energy to 1e-5 of the work done (measured 4.6e-6 and 2.2e-6).
+    # ms and 0.25 ms. It converges (outputs change by less than 1e-5 m from one to the other; measured
+    # 1.8e-6 and 2.0e-6 for n = 4 and 8), its finer run agrees with generalized-α at the same step to
+    # 1e-5 m (measured 5.5e-7 and 8.2e-7), the outputs follow y_d to 1e-4 m (measured 4.5e-5: the true
+    # motion, against 3e-7 on the solve's own dense grid), and the input work equals the change of
+    # kinetic and strain energy to 1e-5 of the work done.
     u_of = lambda tt: np.array([np.interp(tt, sol.t_nodes, sol.u_nodes[:, j]) for j in range(3)])  # noqa: E731
     runs = [bdf2_replay(model, sol.q_nodes[0], sol.v_nodes[0], problem.t0, problem.tf, h, u_of) for h in (5e-4, 2.5e-4)]
     (_, Q1, _), (tb, Q2, V2) = runs
