@@ -33,7 +33,8 @@ def test_solve_writes_npz_json_and_plots(tmp_path, capsys):
     assert main(["solve", "cart-three-arms", "--N", "40", "--M", "5", "--threads", "2", "--out", str(out),
                  "--quiet"]) == 0
     text = capsys.readouterr().out
-    assert "status: success" in text and "output error: nodes" in text and "max |beta|" in text
+    assert "status: success" in text and "output error on the solve's own grid: nodes" in text and "max |beta|" in text
+    assert "true tracking error (the inputs replayed open loop" in text
     names = sorted(p.name for p in out.iterdir())
     assert names == ["inputs.png", "output_error.png", "phase.png", "solution.npz", "summary.json", "summary.png"]
     for png in out.glob("*.png"):
@@ -43,6 +44,9 @@ def test_solve_writes_npz_json_and_plots(tmp_path, capsys):
     assert summary["iterations"] == sol.iterations and summary["success"] is True
     assert summary["settings"]["N"] == 40 and summary["settings"]["nlp_solver"] == "sqp"
     assert "(SQP 0: Optimal solution found.)" in text
+    # the verify report, as Solution.verify gives it for the loaded solution and the benchmark's y_d
+    again = sol.verify(umdms.examples.cart_three_arms_problem().trajectory)
+    assert summary["verify"]["tracking_error"] == again.tracking_error > 10 * summary["output_error_dense_max"]
 
 
 def test_solve_with_ipopt_on_request(tmp_path, capsys):

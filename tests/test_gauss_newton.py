@@ -86,7 +86,7 @@ def test_gauss_newton_step_solves_the_kkt_system():
     J = np.zeros((m, n))
     np.add.at(J, (rows, cols), jac)
     nx = n // nodes
-    B = _sqp.GAUSS_NEWTON_SIGMA * np.eye(n)
+    B = _sqp.GAUSS_NEWTON_SIGMA * np.einsum("kii->ki", H).max() * np.eye(n)
     for k in range(nodes):
         B[k * nx:(k + 1) * nx, k * nx:(k + 1) * nx] += H[k]
     K = np.block([[B, J.T], [J, np.zeros((m, m))]])
@@ -118,6 +118,25 @@ def test_gauss_newton_converges_where_lbfgs_does_not():
     assert np.array_equal(again.u_nodes, sol.u_nodes) and again.iterations == sol.iterations
     lbfgs = umdms.solve_dms(problem, threads=2, max_iter=40, hessian="limited-memory", **kw)
     assert not lbfgs.success
+
+
+def test_gauss_newton_does_not_depend_on_the_objective_scale():
+    """σ is relative to the Hessian: weights 1e-2 … 1e2 on the strain energy give the same iterations
+    and the same inputs to 1e-6 (an absolute σ made the 1e2 case stall). At 1e4 the iteration reaches
+    the same inputs but its dual infeasibility stalls at 1e-5: the gradient-based NLP scaling, Ipopt's,
+    sees a zero gradient at the unstrained start and leaves the objective unscaled."""
+    from umdms.examples.flexible_cart_arms import link_beams
+    base = flexible_cart_arms_problem(2)
+    runs = []
+    for w in (1e-2, 1.0, 1e2):
+        problem = umdms.InverseDynamicsProblem(base.model, base.trajectory, base.t0, base.tf,
+                                               umdms.objective.strain_energy(link_beams(base.model), weight=w))
+        sol = umdms.solve_dms(problem, N=40, M=5, threads=2, progress=False, **FLEXIBLE_SOLVE)
+        assert sol.success, (w, sol.message)
+        runs.append(sol)
+    assert len({s.iterations for s in runs}) == 1
+    for s in runs[1:]:
+        assert np.abs(s.u_nodes - runs[0].u_nodes).max() < 1e-6 * np.abs(runs[0].u_nodes).max()
 
 
 def test_hessian_argument():

@@ -23,7 +23,7 @@ def test_linear_non_minimum_phase_system_matches_the_exact_stable_inverse_to_sec
     for N in (160, 320):
         si = solve_stable_inversion(problem, N=N, M=5, discretization="shooting", progress=False)
         assert si.success, si.message
-        assert si.settings["resolved_unstable_poles"] == [pytest.approx(np.sqrt(K / M2), rel=1e-9)]
+        assert si.settings["resolved_unstable_poles"] == [[pytest.approx(np.sqrt(K / M2), rel=1e-9), 0.0]]
         F_exact = exact_stable_inverse(problem, si.t_nodes)
         errors.append(np.max(np.abs(si.u_nodes[:, 0] - F_exact)) / np.max(np.abs(F_exact)))
     assert errors[1] < 5e-4
@@ -85,8 +85,19 @@ def test_transcription_fails_where_shooting_converges():
     assert not dt.success
     sh = solve_stable_inversion(damped, N=80, M=5, discretization="shooting", progress=False, **FLEXIBLE_SOLVE)
     assert sh.success, sh.message
-    coarse = solve_stable_inversion(damped, N=16, M=5, discretization="shooting", progress=False, **FLEXIBLE_SOLVE)
-    assert not coarse.success and "cannot be integrated" in coarse.message  # h = 25 ms: a result, no exception
+    # an integrator that cannot take the steps: a failed result that says why, no exception
+    starved = solve_stable_inversion(damped, N=80, M=5, discretization="shooting", progress=False, newton_tol=1e-13,
+                                     newton_max_iter=1)
+    assert not starved.success and "cannot be integrated" in starved.message and starved.iterations == 0
+
+
+def test_a_grid_that_does_not_resolve_the_unstable_zero_is_refused():
+    """h = 12.5 ms puts the strip's slowest unstable pole (139 1/s) at h|λ| = 1.74: fixed at t0 it would
+    give the causal inverse (peak inputs of 3000 N and more instead of 68 N, reported as converged);
+    the call names the step it needs instead."""
+    with pytest.raises(ValueError, match=r"does not resolve the unstable zero-dynamics pole 139.2 1/s .*h <= 0.00718 s"):
+        solve_stable_inversion(flexible_cart_arms_problem(2), N=160, M=1, discretization="shooting", progress=False,
+                               **FLEXIBLE_SOLVE)
 
 
 def test_arguments_and_undamped_zeros():

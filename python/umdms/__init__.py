@@ -35,6 +35,7 @@ from .shooting import solve_dms
 from .solution import Solution, load
 from .transcription import solve_dt
 from .stable_inversion import solve_stable_inversion
+from .verify import VerifyReport, verify
 from . import examples
 
 __version__ = "0.1.0"
@@ -44,5 +45,5 @@ __all__ = [
     "ZeroDynamics", "equilibrium_rate", "solve_kinematics", "static_equilibrium", "zero_dynamics",
     "zero_dynamics_poles", "IntegrationError", "IntervalMap", "SimulationResult", "generalized_alpha_parameters",
     "interval_map", "project_state", "simulate", "objective", "trajectory", "InverseDynamicsProblem",
-    "solve_dms", "solve_dt", "solve_stable_inversion", "Solution", "load", "__version__",
+    "solve_dms", "solve_dt", "solve_stable_inversion", "Solution", "load", "verify", "VerifyReport", "__version__",
 ]

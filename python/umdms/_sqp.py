@@ -27,8 +27,8 @@ There is no globalization beyond halving a step whose evaluation fails: callers 
 filter line search when this returns a failure.
 
 With ``hessian`` (the objective's Gauss–Newton Hessian, block-diagonal over the NLP's nodes) the
-iteration is a Gauss–Newton SQP instead: B = H(x) + σ I (σ = GAUSS_NEWTON_SIGMA, scaled units) at
-every iterate, no quasi-Newton pairs. Why: a strain-energy objective has curvatures that differ by
+iteration is a Gauss–Newton SQP instead: B = H(x) + σ I (σ = GAUSS_NEWTON_SIGMA times H's largest
+diagonal entry) at every iterate, no quasi-Newton pairs. Why: a strain-energy objective has curvatures that differ by
 EA L²/EI ≈ 2e5 per element, which a few L-BFGS pairs on σ I cannot represent (docs/flexible.md §2);
 the constraint curvature it neglects is small where the objective measures a deformation that the
 constraints nearly fix. The KKT solve stays the range-space one, in the variables x̃ = Lᵀ x of the
@@ -57,11 +57,14 @@ _OURS = ("refine", "max_step_halvings", "least_squares_test")
 IPOPT_NAMES = tuple(k for k in DEFAULTS if k not in _OURS)
 # The least and greatest value of each of ours (Ipopt's are checked as Ipopt documents them).
 _OUR_RANGE = {"refine": (0, None), "max_step_halvings": (0, None), "least_squares_test": (0, 1)}
-# The regularization of the Gauss–Newton Hessian (scaled units): B = H + σ I must be positive definite
-# for the range-space KKT solve, and σ is the curvature given to directions the objective does not
-# see (velocities, inputs). On the flexible benchmark (n = 2 … 16) any σ from 1e-8 to 1e-3 converges in
-# 4–11 iterations; 1e-1 takes 56 at n = 8, and below 1e-6 the KKT solve needs extended precision.
-GAUSS_NEWTON_SIGMA = 1e-6
+# The regularization of the Gauss–Newton Hessian, relative to its largest diagonal entry: B = H + σ I
+# must be positive definite for the range-space KKT solve, and σ is the curvature given to directions
+# the objective does not see (velocities, inputs). Relative, because the multipliers, and with them the
+# constraint curvature that σ stands in for, scale with the objective as H does (a weight of 1e4 on the
+# strain energy with an absolute σ made B singular to working precision). On the flexible benchmark
+# (largest diagonal 1e7 at n = 8) an absolute σ from 1e-8 to 1e-3 converged in 4–11 iterations, 1e-1 in
+# 56; this is 1e-6 there. Where B or J̃ cannot be factored, σ grows 100-fold, up to three times.
+GAUSS_NEWTON_SIGMA = 1e-13
 _MESSAGES = STATUS  # the same statuses, worded as Ipopt words them
 # Status −3 has two causes here: the KKT solve failed (Ipopt's linear algebra may still succeed), or
 # the iteration reached points where the NLP cannot be evaluated (Ipopt's full steps would retrace
@@ -137,8 +140,6 @@ class _NodeMetric:
         self.rows = np.concatenate([rows[self.sparse_t], np.repeat(u_row, na)]).astype(np.int32)
         self.cols = np.concatenate([cols[self.sparse_t],
                                     (u_node[:, None] * block + self.active[None, :]).ravel()]).astype(np.int32)
-        self.scale_sparse = np.ones(len(self.sparse_t))
-        self.local_sparse = local[self.sparse_t]
         self.P = np.zeros((n_nodes, na, na))
         self.p_diag = 1.0
 
@@ -300,9 +301,8 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
         if metric is not None:
             dx, lam_new, residual = _gauss_newton_step(metric, kkt_gn, df * np.asarray(hessian(x)), g, c, jac,
                                                        int(opts["refine"]))
-            if dx is None:
-                report_failed_iterate(it)
-                return -3, x, f / df, _MESSAGES[-3] + " The Gauss-Newton Hessian is not positive definite."
+            if dx is None:  # this iterate was reported above
+                return -3, x, f / df, _MESSAGES[-3] + f" {lam_new}"
         else:
             sigma, W, C_inv = memory.compact()
             if not kkt.set_hessian(sigma, W, C_inv):
@@ -326,11 +326,18 @@ def solve(n: int, m: int, rows: np.ndarray, cols: np.ndarray, evaluate: Callable
 
 
 def _gauss_newton_step(metric: _NodeMetric, kkt: Any, H: np.ndarray, g: np.ndarray, c: np.ndarray,
-                       jac: np.ndarray, refine: int) -> tuple[Optional[np.ndarray], np.ndarray, float]:
-    """(dx, λ, backward error) of the KKT system with B = H + σ I, solved in x̃ = Lᵀ x; dx is None where
-    B is not positive definite or J̃ cannot be factored."""
-    if not metric.update(H, GAUSS_NEWTON_SIGMA) or not kkt.factorize(metric.jacobian(jac)):
-        return None, np.zeros(0), math.inf
+                       jac: np.ndarray, refine: int) -> tuple[Optional[np.ndarray], Any, float]:
+    """(dx, λ, backward error) of the KKT system with B = H + σ I (σ = GAUSS_NEWTON_SIGMA times H's largest
+    diagonal entry), solved in x̃ = Lᵀ x; (None, the reason, inf) where neither that σ nor one grown
+    100-fold up to three times lets B and J̃ be factored."""
+    sigma = GAUSS_NEWTON_SIGMA * max(float(np.einsum("kii->ki", H).max()), 1e-300)
+    for _ in range(4):
+        if metric.update(H, sigma) and kkt.factorize(metric.jacobian(jac)):
+            break
+        sigma *= 100.0
+    else:
+        return None, (f"The Gauss-Newton KKT system cannot be factored (B = H + sigma I not positive definite "
+                      f"or J L^-T rank-deficient, up to sigma = {sigma / 100:.1e})."), math.inf
     kkt.set_hessian(1.0, np.zeros((len(g), 0)), np.zeros((0, 0)))
     dxt, lam, residual = kkt.solve(-metric.transpose_times(g)[:, None], -c[:, None], refine)
     return metric.times(dxt[:, 0]), lam[:, 0], residual

@@ -12,13 +12,15 @@ rates. They are fixed by
 - at t0, w in the span of those modes' right eigenvectors at the initial configuration (an
   orthonormal complement of that span gives the rows): every other mode starts at zero.
 
-Why the resolution test and not the sign alone: the scheme does not follow a mode with h |λ| > 1 (its
-discrete root is not e^{hλ}; ρ∞ < 1 damps the stiff ones towards −ρ∞), so a boundary row for it at tf
-pins a mode that the discrete equations do not propagate as the continuous ones do, and the Newton
-matrix is singular to working precision (docs/flexible.md §4: the transcription's stable inversion on
-the flexible benchmark). Fixing those modes at t0, as DMS's rigid-motion start does, leaves each
-interval's own integration to treat them, which the integrator's damping does stably. On a rigid model
-every pole is resolved at the usual steps and the rows are the transcription's.
+Why the resolution test and not the sign alone: the scheme does not follow a mode with h |λ| > 1 as the
+continuous equations do (for ẍ = λ²x at h λ = 5 its growth per step is 2.2, not e⁵ = 148), and on the
+flexible benchmark boundary rows at tf for all the unstable poles the scheme propagates as unstable
+(h |λ| up to ~50) made Newton diverge, while starting those with h |λ| > 3 at zero, as DMS's
+rigid-motion start does, reproduces DMS's inputs to 1e-6: the motion barely excites these stiff modes.
+What cannot be fixed that way is the slowest unstable pole, the non-minimum-phase zero the inversion
+is about; a grid that does not resolve it, or that puts an unstable pole between h |λ| = 1 and 3, is
+refused (ValueError naming the step it needs). On a rigid model every pole is resolved at the usual
+steps.
 
 Only the rows touch the nodes at t0 and tf; the rest is the DMS NLP, so the Jacobian is exact and
 sparse, and Newton (sparse LU, backtracking on the scaled residual) solves it from the rigid motion.
@@ -40,8 +42,13 @@ from .statics import zero_dynamics
 __all__ = ["solve", "boundary_rows"]
 
 # A pole is resolved by the step h where h |λ| ≤ 1: generalized-α's root of ẍ = λ² x then approximates
-# e^{hλ} to 11 % (ρ∞ = 0.8; at h λ = 0.75 to 4 %).
-RESOLVED = 1.0
+# e^{hλ} to 11 % (ρ∞ = 0.8; at h λ = 0.75 to 4 %). An unstable pole beyond STIFF is taken as a stiff
+# mode that the motion barely excites (the strip's 1020 1/s and faster at h = 5 ms: its start at zero
+# gives DMS's inputs to 1e-6) and starts at zero; one between the two is refused, and so is a slowest
+# unstable pole that is not resolved: that is the non-minimum-phase zero the inversion is about, and
+# fixing it at t0 gives the causal inverse (inputs 50 times too large at h = 12.5 ms on the flexible
+# benchmark) with no sign of failure.
+RESOLVED, STIFF = 1.0, 3.0
 
 
 def _real_basis(vectors: np.ndarray) -> np.ndarray:
@@ -58,8 +65,9 @@ def boundary_rows(model: Any, q_start: np.ndarray, q_end: np.ndarray, h: float) 
     """((Cq, Cv, q_e) at t0, (Cq, Cv, q_e) at tf, the resolved unstable poles at t0): rows C_q (q − q_e) +
     C_v v = 0 as the module's docstring sets them (zero dynamics at the rest configurations near
     q_start and q_end). ValueError where a resolved pole lies on the imaginary axis (an undamped zero:
-    stable inversion is not defined) or the two ends do not have the same number of resolved unstable
-    poles (the rows would not close the system). Unresolved poles on the axis (a beam's stiff
+    stable inversion is not defined), where the slowest unstable pole is not resolved or an unstable
+    pole lies between RESOLVED and STIFF (the step needed is named), or where the two ends do not have
+    the same number of resolved unstable poles (the rows would not close the system). Unresolved poles on the axis (a beam's stiff
     shear-rotation modes) start at zero with the rest."""
     ends = []
     for q in (q_start, q_end):
@@ -73,7 +81,16 @@ def boundary_rows(model: Any, q_start: np.ndarray, q_end: np.ndarray, h: float) 
             raise ValueError(f"stable inversion: the zero dynamics at q = {np.round(q, 6).tolist()[:6]}… have poles "
                              f"on the imaginary axis that the step resolves ({lam[on_axis][:4]}): no solution is "
                              "bounded both ways; add damping")
-        resolved = (lam.real > 1e-9 * np.abs(lam)) & (h * np.abs(lam) <= RESOLVED)
+        unstable = (lam.real > 1e-9 * np.abs(lam)) & np.isfinite(lam)
+        resolved = unstable & (h * np.abs(lam) <= RESOLVED)
+        slowest = np.abs(lam[unstable]).min() if unstable.any() else 0.0
+        between = unstable & (h * np.abs(lam) > RESOLVED) & (h * np.abs(lam) <= STIFF)
+        if h * slowest > RESOLVED or between.any():
+            p = slowest if h * slowest > RESOLVED else np.abs(lam[between]).min()
+            raise ValueError(f"stable inversion: the step h = {h:.3g} s does not resolve the unstable "
+                             f"zero-dynamics pole {p:.4g} 1/s (h|λ| = {h * p:.2f}; its boundary condition "
+                             f"needs h|λ| <= {RESOLVED:g}, stiff modes start beyond {STIFF:g}): take h <= "
+                             f"{RESOLVED / p:.3g} s (a larger N or M)")
         ends.append((z, nz, lam, left, right, B, resolved))
     (z0, nz, lam0, _, right0, _, res0), (zf, _, lamf, leftf, _, Bf, resf) = ends
     if res0.sum() != resf.sum():
@@ -162,11 +179,15 @@ def solve(problem: InverseDynamicsProblem, N: int, M: int, rho: float, tol: floa
                 break
             dx *= 0.5
         else:
-            status, message = -2, (f"no step of the Newton direction reduces the scaled |F| = {err:.2e} (the "
-                                   f"interval integrations' rounding); tol = {tol:g} is below it")
+            status, message = -2, (f"no step along the Newton direction reduces the scaled |F| = {err:.2e}"
+                                   + (" (near the interval integrations' rounding: a tol below it cannot be met)"
+                                      if err < 1e-6 else ""))
             break
         x = x + dx
         out, F, J = residual(x, True)
+        if J is None:
+            status, message = -13, f"the Jacobian cannot be evaluated at iteration {it + 1}: {out['message']}"
+            break
     nodes, steps, replay_error = node_and_step_values(nlp, problem, x, t_nodes, Y_nodes)
     if replay_error:
         status, message = (status if status != 0 else -13), f"{message}; replaying the solution failed: {replay_error}"
@@ -177,7 +198,8 @@ def solve(problem: InverseDynamicsProblem, N: int, M: int, rho: float, tol: floa
                    settings={"N": N, "M": M, "rho_inf": rho, "tol": tol, "max_iter": max_iter, "h": nlp.step,
                              "t0": problem.t0, "tf": problem.tf, "discretization": "shooting", "threads": threads,
                              "newton_tol": newton_tol, "newton_max_iter": newton_max_iter,
-                             "resolved_unstable_poles": [float(p.real) for p in resolved]})
+                             "resolved_unstable_poles": [[float(p.real), float(p.imag)] for p in resolved]})
+    sol.trajectory = problem.trajectory
     if progress:
         print(f"umdms SI (shooting): {'success' if sol.success else 'FAILED'} ({message}), {total:.3f} s", flush=True)
     return sol

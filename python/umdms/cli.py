@@ -13,6 +13,8 @@ import numpy as np
 
 from . import examples
 from ._io import atomic_write, check_writable
+from .integrator import IntegrationError
+from .solution import _json_ready
 from .statics import zero_dynamics_poles
 
 EXAMPLES = ("cart-three-arms", "flexible-cart-arms")
@@ -103,7 +105,14 @@ def _solve(args: argparse.Namespace) -> int:
                     max_iter=args.max_iter, progress=not args.quiet, line_search=args.line_search,
                     nlp_solver=args.nlp_solver, **(FLEXIBLE_SOLVE if flexible else {}))
     sol.save(out / "solution.npz")
-    _write_json(out / "summary.json", sol.summary())
+    report, replay_failure = None, ""
+    try:
+        report = sol.verify()
+    except (IntegrationError, ValueError) as exc:
+        replay_failure = str(exc)
+    summary = sol.summary()
+    summary["verify"] = report.summary() if report is not None else {"failed": replay_failure}
+    _write_json(out / "summary.json", _json_ready(summary))
     pngs = save_plots(sol, out)
     if flexible:
         pngs += _save_flexible_plots(sol, out)
@@ -122,7 +131,15 @@ def _solve(args: argparse.Namespace) -> int:
         U, _ = _core_strain_energy(sol, link_beams(sol.model))
         print(f"peak inputs (F, T1, T2) = ({', '.join(f'{v:.4g}' for v in np.max(np.abs(sol.u_nodes), axis=0))}), "
               f"peak strain energy {np.max(U):.4e} J")
-    print(f"output error: nodes {err['nodes_max']:.2e} m, dense {err['dense_max']:.2e} m")
+    print(f"output error on the solve's own grid: nodes {err['nodes_max']:.2e} m, dense {err['dense_max']:.2e} m")
+    if report is not None:
+        worst = int(np.argmax(report.output_errors))
+        print(f"true tracking error (the inputs replayed open loop at h/{2 ** report.refinements} = "
+              f"{report.h:.3g} s, its own error {report.replay_error:.1e}): {report.tracking_error:.2e} m "
+              f"(output {sol.model.output_names[worst]} at t = {report.output_error_times[worst]:.3g} s); "
+              f"local defects per interval <= {report.discretization_error:.2e} m")
+    else:
+        print(f"true tracking error: the open-loop replay failed ({replay_failure})")
     print(f"wrote {out / 'solution.npz'}, {out / 'summary.json'}, " + ", ".join(str(p) for p in pngs))
     return 0 if sol.success else 1
 

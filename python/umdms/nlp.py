@@ -503,6 +503,7 @@ def nlp_solution(problem: Any, method: str, run: NLPRun, nodes: Mapping[str, np.
                    internal_iterates=iterates, timings=timings,
                    settings={**settings, "nlp_solver": run.nlp_solver, "solver_options": dict(run.settings),
                              "core_build": _core.build})
+    sol.trajectory = problem.trajectory
     if progress:
         print(f"{label}: {'success' if success else 'FAILED'} ({message}) after {run.iterations} iterations, "
               f"{total:.3f} s", flush=True)

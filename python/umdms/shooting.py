@@ -192,7 +192,7 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     settings = {"N": N, "M": M, "rho_inf": rho, "threads": threads, "tol": tol, "max_iter": max_iter,
                 "initial_guess": "warm_start" if warm_start is not None else initial_guess,
                 "newton_tol": newton_tol, "newton_max_iter": newton_max_iter, "line_search": line_search,
-                "hessian": hessian, "h": nlp.step, "t0": problem.t0,
+                "hessian": hessian if run.nlp_solver == "sqp" else "limited-memory", "h": nlp.step, "t0": problem.t0,
                 "tf": problem.tf, "initial_objective": float(nlp.objective(x0)[0])}
     sol = nlp_solution(problem, "dms", run, nodes, steps, success, message, t_total, t_guess, t_dense, settings,
                        "umdms DMS", progress)

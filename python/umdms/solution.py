@@ -92,6 +92,10 @@ class Solution:
 
     __hash__ = None  # mutable arrays inside: not hashable
 
+    # The solve's desired trajectory, for verify(): set by the solvers, not a field (neither saved nor
+    # compared: a loaded Solution has none).
+    trajectory = None
+
     # ------------------------------------------------------------------ derived quantities
     @property
     def internal(self) -> np.ndarray:
@@ -115,6 +119,14 @@ class Solution:
         stride = int(self.settings.get("M", 1))
         nodes = dense[::stride]
         return {"dense": dense, "nodes": nodes, "dense_max": float(dense.max()), "nodes_max": float(nodes.max())}
+
+    def verify(self, trajectory: Any = None, **options: Any) -> Any:
+        """The true tracking error: the inputs replayed open loop on a refined step, and the local
+        defects of each interval (:func:`umdms.verify.verify`, which takes the ``options``). A Solution
+        from a solve keeps its desired trajectory; one loaded from a file needs ``trajectory``."""
+        from .verify import verify
+
+        return verify(self, trajectory, **options)
 
     def summary(self) -> dict[str, Any]:
         """The scalars of the solve (status, iterations, objective, max |internal|, output errors,

@@ -199,6 +199,7 @@ def solve_stable_inversion(problem: InverseDynamicsProblem, N: int = 240, rho_in
                    settings={"N": N, "M": 1, "rho_inf": rho, "tol": tol, "max_iter": max_iter, "h": h,
                              "discretization": "transcription",
                              "t0": problem.t0, "tf": problem.tf})
+    sol.trajectory = problem.trajectory
     if progress:
         print(f"umdms SI: {'success' if sol.success else 'FAILED'} ({message}), {total:.3f} s", flush=True)
     return sol

@@ -1,0 +1,163 @@
+"""The true tracking error of a solution: its inputs replayed open loop on a refined integration.
+
+What a machine does under the computed inputs is the continuous motion, not the solve's discretization
+of it. ``Solution.output_error()`` measures the solution against its own integration (each interval
+from its optimal node values); :func:`verify` answers the user's question instead:
+
+- **tracking error**: the node inputs (linear between the nodes, as the solve defines u(t)) replayed
+  open loop from the first node by generalized-α at steps h/2^k of the solve's step h, refined until the
+  replay's own error (Richardson's estimate from the last two refinements, second order: |y_h − y_{h/2}|/3)
+  is at most a tenth of the tracking error it reports, or ``max_refinements`` halvings are done;
+  max over time of ‖y − y_d‖₂ and per output, with the times;
+- **local defects**: each interval replayed on the finest step from its own node state; the mismatch of
+  its end with the next node is the solve's discretization error of that interval, without the
+  amplification an unstable plant adds to an open-loop replay (``discretization_error``: their largest
+  output mismatch);
+- the deviation of the internal coordinate of the replay from the solution's.
+
+The replay shares the model and the integrator's code with the solve, not its discretization: at h/2^k
+the scheme converges to the DAE's solution (an independent BDF2 replay agrees to 3e-7 m on the flexible
+benchmark, docs/flexible.md §6).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+import numpy as np
+
+from . import _core
+from ._checks import positive_int
+from .integrator import IntegrationError, interval_map, simulate
+
+__all__ = ["verify", "VerifyReport"]
+
+
+@dataclass
+class VerifyReport:
+    """What :func:`verify` measured. Errors in output units (the outputs' own: m for positions).
+
+    ``tracking_error``: max over the replay's steps of ‖y − y_d‖₂; ``output_errors`` (n_y,) and
+    ``output_error_times`` (n_y,) the largest |y_i − y_d,i| and where; ``replay_error``: the estimate of
+    the replay's own error (0 where one replay only); ``converged``: whether that estimate is at most a
+    tenth of the tracking error (or below 1e-12); ``h``: the replay's step and ``refinements`` the
+    halvings of the solve's step it took; ``internal_deviation``: max |c·q| difference from the
+    solution on its grid; ``local_defects`` (N, 3): per interval the output, position and velocity
+    mismatch (∞-norms) of its fine replay's end with the next node; ``discretization_error``: the
+    largest output mismatch among them; ``solve_step_error``: max ‖y‖∞ difference between an open-loop
+    replay at the solve's own step and the finest one (the global error of integrating at that step,
+    which is what the tracking error is made of where the solve converged); ``t``, ``y`` (the replay on
+    the solution's grid) and ``y_desired``.
+    """
+
+    tracking_error: float
+    output_errors: np.ndarray
+    output_error_times: np.ndarray
+    replay_error: float
+    converged: bool
+    h: float
+    refinements: int
+    internal_deviation: float
+    local_defects: np.ndarray = field(repr=False)
+    discretization_error: float
+    solve_step_error: float
+    t: np.ndarray = field(repr=False)
+    y: np.ndarray = field(repr=False)
+    y_desired: np.ndarray = field(repr=False)
+
+    def summary(self) -> dict[str, Any]:
+        """The scalars as a JSON-ready dict."""
+        return {"tracking_error": self.tracking_error, "output_errors": self.output_errors.tolist(),
+                "output_error_times": self.output_error_times.tolist(), "replay_error": self.replay_error,
+                "replay_converged": self.converged, "replay_h": self.h, "refinements": self.refinements,
+                "internal_deviation": self.internal_deviation, "discretization_error": self.discretization_error,
+                "solve_step_error": self.solve_step_error}
+
+
+def _replay(sol: Any, h: float, rho: float, newton: dict[str, Any]):
+    t0, tf = float(sol.t_nodes[0]), float(sol.t_nodes[-1])
+    try:
+        return simulate(sol.model, sol.q_nodes[0], sol.v_nodes[0], t0, tf, h, (sol.t_nodes, sol.u_nodes),
+                        rho_inf=rho, consistency_tol=1e-6, **newton)
+    except ValueError:  # a first node off the constraints beyond 1e-6: replay its projection
+        return simulate(sol.model, sol.q_nodes[0], sol.v_nodes[0], t0, tf, h, (sol.t_nodes, sol.u_nodes),
+                        rho_inf=rho, project=True, **newton)
+
+
+def verify(sol: Any, trajectory: Any = None, *, first_refinement: int = 2, max_refinements: int = 6,
+           local_defects: bool = True, newton_tol: Optional[float] = None,
+           newton_max_iter: Optional[int] = None) -> VerifyReport:
+    """The report of the module's docstring for ``sol`` (a :class:`umdms.Solution` of DMS, DT or stable
+    inversion). ``trajectory``: the y_d of the solve; by default the one the solve kept (a Solution
+    loaded from a file has none: pass it). The replay starts at step h/2^first_refinement and halves it
+    up to ``max_refinements`` times in all. ``newton_tol``, ``newton_max_iter``: the replay's Newton
+    (default the solve's). Raises ValueError for a solution without nodes or trajectory, and
+    :class:`umdms.IntegrationError` where the replay cannot be integrated (the inputs drive the model
+    where the integrator fails)."""
+    trajectory = trajectory if trajectory is not None else getattr(sol, "trajectory", None)
+    if trajectory is None:
+        raise ValueError("trajectory: this Solution keeps no desired trajectory (one loaded from a file); "
+                         "pass the problem's, e.g. verify(sol, problem.trajectory)")
+    if getattr(trajectory, "n_outputs", None) != sol.model.n_outputs:
+        raise ValueError(f"trajectory: it has {getattr(trajectory, 'n_outputs', None)} outputs, the model "
+                         f"{sol.model.n_outputs}")
+    first = positive_int(first_refinement, "first_refinement", minimum=0)
+    most = positive_int(max_refinements, "max_refinements", minimum=first)
+    if len(sol.t_nodes) < 2 or not np.all(np.isfinite(sol.u_nodes)):
+        raise ValueError("sol: verify needs a solution with at least two nodes and finite inputs")
+    h_solve = float(sol.settings.get("h", sol.t[1] - sol.t[0]))
+    rho = float(sol.settings.get("rho_inf", 0.8))
+    newton = {"tol": float(newton_tol if newton_tol is not None else sol.settings.get("newton_tol", 1e-12)),
+              "max_iter": int(newton_max_iter if newton_max_iter is not None else
+                              max(int(sol.settings.get("newton_max_iter", 25)), 25))}
+    runs = []
+    k = first
+    while True:
+        h = h_solve / 2 ** k
+        run = _replay(sol, h, rho, newton)
+        y = _core.outputs(sol.model.core, run.q)
+        runs.append((k, h, run, y))
+        err = np.linalg.norm(y - trajectory(run.t), axis=1).max()
+        if len(runs) >= 2:
+            (_, _, _, y_coarse), (_, _, _, y_fine) = runs[-2], runs[-1]
+            replay_error = float(np.abs(y_fine[::2] - y_coarse).max()) / 3.0
+            if replay_error <= max(0.1 * err, 1e-12) or k >= most:
+                break
+        elif k >= most:
+            replay_error = math.nan
+            break
+        k += 1
+    k, h, run, y = runs[-1]
+    y_d = trajectory(run.t)
+    e = np.abs(y - y_d)
+    i_max = e.argmax(axis=0)
+    tracking = float(np.linalg.norm(y - y_d, axis=1).max())
+    on_grid = 2 ** k  # replay steps per solve step
+    coarse = _replay(sol, h_solve, rho, newton)
+    n_c = min(len(coarse.q), len(run.q[::on_grid]))
+    solve_step_error = float(np.abs(_core.outputs(sol.model.core, coarse.q[:n_c]) - y[::on_grid][:n_c]).max())
+    internal = run.q[::on_grid] @ sol.internal_coefficients
+    n_grid = min(len(internal), len(sol.q))
+    deviation = float(np.abs(internal[:n_grid] - sol.internal[:n_grid]).max())
+    defects = np.zeros((len(sol.t_nodes) - 1, 3))
+    if local_defects:
+        M_fine = max(1, int(round((sol.t_nodes[1] - sol.t_nodes[0]) / h)))
+        for j in range(len(sol.t_nodes) - 1):
+            dt = (sol.t_nodes[j + 1] - sol.t_nodes[j]) / M_fine
+            try:
+                end = interval_map(sol.model, sol.q_nodes[j], sol.v_nodes[j], sol.u_nodes[j], sol.u_nodes[j + 1],
+                                   sol.t_nodes[j], dt, M_fine, rho_inf=rho, sensitivities=False, **newton)
+            except IntegrationError:
+                defects[j] = np.nan
+                continue
+            y_end = _core.outputs(sol.model.core, end.q_end[None, :])[0]
+            y_node = _core.outputs(sol.model.core, sol.q_nodes[j + 1][None, :])[0]
+            defects[j] = (np.abs(y_end - y_node).max(), np.abs(end.q_end - sol.q_nodes[j + 1]).max(),
+                          np.abs(end.v_end - sol.v_nodes[j + 1]).max())
+    return VerifyReport(tracking_error=tracking, output_errors=e.max(axis=0), output_error_times=run.t[i_max],
+                        replay_error=replay_error, converged=bool(replay_error <= max(0.1 * tracking, 1e-12)),
+                        h=h, refinements=k, internal_deviation=deviation, local_defects=defects,
+                        discretization_error=float(np.nanmax(defects[:, 0])) if local_defects else math.nan,
+                        solve_step_error=solve_step_error,
+                        t=run.t[::on_grid], y=y[::on_grid], y_desired=y_d[::on_grid])
