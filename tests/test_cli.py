@@ -36,7 +36,8 @@ def test_solve_writes_npz_json_and_plots(tmp_path, capsys):
     assert "status: success" in text and "output error on the solve's own grid: nodes" in text and "max |beta|" in text
     assert "true tracking error (the inputs replayed open loop" in text
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["inputs.png", "output_error.png", "phase.png", "solution.npz", "summary.json", "summary.png"]
+    assert names == ["inputs.png", "output_error.png", "phase.png", "solution.npz", "summary.json", "summary.png",
+                     "tracking_error.png"]
     for png in out.glob("*.png"):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     summary = json.loads((out / "summary.json").read_text())
@@ -47,6 +48,16 @@ def test_solve_writes_npz_json_and_plots(tmp_path, capsys):
     # the verify report, as Solution.verify gives it for the loaded solution and the benchmark's y_d
     again = sol.verify(umdms.examples.cart_three_arms_problem().trajectory)
     assert summary["verify"]["tracking_error"] == again.tracking_error > 10 * summary["output_error_dense_max"]
+
+
+def test_solve_to_an_accuracy(tmp_path, capsys):
+    assert main(["solve", "cart-three-arms", "--N", "40", "--accuracy", "2e-5", "--out", str(tmp_path),
+                 "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert "accuracy 2.00e-05 m met: M = 5:" in text
+    import json
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["settings"]["accuracy"]["met"] and summary["verify"]["tracking_error"] <= 2e-5
 
 
 def test_solve_with_ipopt_on_request(tmp_path, capsys):

@@ -90,3 +90,42 @@ def test_loaded_solution_needs_the_trajectory(tmp_path):
         sol.verify(cart_three_arms_problem().trajectory)
     with pytest.raises(ValueError, match="max_refinements"):
         sol.verify(max_refinements=1, first_refinement=2)
+
+
+def gravity_problem():
+    from umdms.examples import cart_three_arms_data
+    data = cart_three_arms_data()
+    data["gravity"] = [0.0, -9.81]
+    return cart_three_arms_problem(objective="beta_deviation", data=data)
+
+
+def test_accuracy_request_refines_until_the_replay_meets_it():
+    """With gravity (open-loop unstable plant) M = 5 tracks to 2.6e-3 m; asked for 2e-4 m the solve picks
+    M from the h² law (22), warm-starts it from the M = 5 nodes and meets the request (measured 1.3e-4);
+    the report is the returned solution's own verify()."""
+    sol = umdms.solve_dms(gravity_problem(), N=80, M=5, threads=2, progress=False, accuracy=2e-4)
+    acc = sol.settings["accuracy"]
+    assert sol.success and acc["met"] and acc["reached"] <= 2e-4
+    assert [r["M"] for r in acc["rounds"]][0] == 5 and acc["rounds"][0]["tracking_error"] > 1e-3
+    assert len(acc["rounds"]) == 2 and acc["M"] == sol.settings["M"] == acc["rounds"][-1]["M"]
+    assert sol.verify().tracking_error == acc["reached"]
+    assert sol.settings["initial_guess"] == "warm_start"
+
+
+def test_accuracy_not_met_is_a_failure_that_says_so():
+    sol = umdms.solve_dms(gravity_problem(), N=80, M=5, threads=2, progress=False, accuracy=1e-5, max_M=10)
+    acc = sol.settings["accuracy"]
+    assert not sol.success and not acc["met"] and acc["M"] == 10
+    assert "accuracy 1.00e-05 not met" in sol.message and "max_M = 10" in sol.message
+    assert acc["reached"] > 1e-5
+
+
+def test_accuracy_arguments():
+    problem = two_mass_dms_problem()
+    for bad in (0.0, -1e-3, float("nan")):
+        with pytest.raises(ValueError, match="accuracy"):
+            umdms.solve_dms(problem, N=10, accuracy=bad, progress=False)
+    with pytest.raises(TypeError, match="accuracy"):
+        umdms.solve_dms(problem, N=10, accuracy="fine", progress=False)
+    with pytest.raises(ValueError, match="max_M"):
+        umdms.solve_dms(problem, N=10, accuracy=1e-3, max_M=0, progress=False)

@@ -98,12 +98,12 @@ def _solve(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ValueError(f"--out {args.out}: cannot create the folder ({exc.strerror or exc})") from exc
-    extra = _flexible_plot_paths(out) if flexible else []
+    extra = (_flexible_plot_paths(out) if flexible else []) + [out / "tracking_error.png"]
     for path in (out / "solution.npz", out / "summary.json", *plot_paths(out).values(), *extra):
         check_writable(path)
     sol = solve_dms(problem, N=args.N, M=args.M, rho_inf=args.rho_inf, threads=args.threads, tol=args.tol,
                     max_iter=args.max_iter, progress=not args.quiet, line_search=args.line_search,
-                    nlp_solver=args.nlp_solver, **(FLEXIBLE_SOLVE if flexible else {}))
+                    nlp_solver=args.nlp_solver, accuracy=args.accuracy, **(FLEXIBLE_SOLVE if flexible else {}))
     sol.save(out / "solution.npz")
     report, replay_failure = None, ""
     try:
@@ -116,6 +116,10 @@ def _solve(args: argparse.Namespace) -> int:
     pngs = save_plots(sol, out)
     if flexible:
         pngs += _save_flexible_plots(sol, out)
+    if report is not None:
+        from .plots import plot_tracking_error
+        fig = plot_tracking_error(sol, report)
+        pngs.append(atomic_write(out / "tracking_error.png", lambda fh: fig.savefig(fh, format="png", dpi=120)))
     t = sol.timings
     err = sol.output_error()
     solver = "SQP" if sol.settings["nlp_solver"] == "sqp" else "Ipopt"
@@ -140,6 +144,11 @@ def _solve(args: argparse.Namespace) -> int:
               f"local defects per interval <= {report.discretization_error:.2e} m")
     else:
         print(f"true tracking error: the open-loop replay failed ({replay_failure})")
+    acc = sol.settings.get("accuracy")
+    if acc:
+        print(f"accuracy {acc['requested']:.2e} m {'met' if acc['met'] else 'NOT met'}: " + ", ".join(
+            f"M = {r['M']}: {r['tracking_error']:.2e} m ({r['solve_time']:.2f} s + verify {r['verify_time']:.2f} s)"
+            for r in acc["rounds"]))
     print(f"wrote {out / 'solution.npz'}, {out / 'summary.json'}, " + ", ".join(str(p) for p in pngs))
     return 0 if sol.success else 1
 
@@ -207,6 +216,9 @@ def main(argv: list[str] | None = None) -> int:
     solve.add_argument("--nlp-solver", choices=("auto", "ipopt", "sqp"), default="auto",
                        help="sqp: Ipopt's full-step iteration on umdms's O(N) KKT solve, Ipopt where it fails; "
                             "ipopt; auto: sqp unless --line-search filter (default)")
+    solve.add_argument("--accuracy", type=float, default=None,
+                       help="a true tracking error to reach in output units (m): M is refined until the "
+                            "open-loop replay of the inputs meets it (default: solve once at --M)")
     solve.add_argument("--out", default="umdms-out", help="output folder (default umdms-out)")
     solve.add_argument("--quiet", action="store_true", help="no per-iteration progress")
     args = parser.parse_args(argv)

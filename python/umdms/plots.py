@@ -77,6 +77,28 @@ def plot_output_error(sol: Solution, ax: Any = None) -> Figure:
     return fig
 
 
+def plot_tracking_error(sol: Solution, report: Any, ax: Any = None) -> Figure:
+    """The true tracking error of :meth:`Solution.verify` over time, ‖y − y_d‖₂ of the open-loop replay,
+    against the solve's own dense error and the local defect of each interval (at its end), log scale."""
+    fig, ax = _axes(ax, sol)
+    floor = np.finfo(float).eps * max(1.0, float(np.abs(report.y_desired).max()))
+    ax.semilogy(report.t, np.maximum(np.linalg.norm(report.y - report.y_desired, axis=1), floor), lw=1.2,
+                label=f"open-loop replay at h = {report.h:.3g} s (max {report.tracking_error:.2e})")
+    if sol.y.size:
+        ax.semilogy(sol.t, np.maximum(np.linalg.norm(sol.y - sol.y_desired, axis=1), floor), lw=0.8, alpha=0.7,
+                    label="the solve's own dense grid")
+    defects = report.local_defects[:, 0]
+    if defects.size and np.any(np.isfinite(defects)):
+        ax.semilogy(sol.t_nodes[1:], np.maximum(defects, floor), "o", ms=2.5,
+                    label=f"local defect of each interval (max {report.discretization_error:.2e})")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("|y - y_d|" + _joined(_units(sol)[1]))
+    ax.set_title("true tracking error")
+    ax.legend(fontsize="small")
+    ax.grid(True, which="both", alpha=0.3)
+    return fig
+
+
 def _internal_unit(sol: Solution) -> str:
     names = [n for n, c in zip(sol.model.coordinate_names, sol.internal_coefficients) if c != 0.0]
     angles = [n.split(".")[-1].startswith("theta") for n in names]

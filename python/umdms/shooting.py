@@ -8,7 +8,7 @@ from typing import Any, Mapping, Optional
 
 import numpy as np
 
-from . import _core
+from . import _accuracy, _core
 from ._checks import available_cores, finite_number, flag, newton_iterations, thread_count
 from .integrator import check_constraint_rank, check_equilibrium_path
 from .nlp import (DEFAULT_IPOPT_OPTIONS, HESSIANS, NLP_SOLVERS, check_size, check_solver_args,  # noqa: F401
@@ -99,7 +99,7 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
               warm_start: Optional[Solution] = None, progress: bool = True,
               ipopt_options: Optional[Mapping[str, Any]] = None, newton_tol: float = 1e-12,
               newton_max_iter: int = 25, line_search: str = "auto", nlp_solver: str = "auto",
-              hessian: str = "auto") -> Solution:
+              hessian: str = "auto", accuracy: Optional[float] = None, max_M: int = 200) -> Solution:
     """Feedforward inputs by direct multiple shooting (paper sections 3–7).
 
     N shooting intervals of M generalized-α steps (ρ∞, h = (tf − t0)/(N M)); one evaluation per
@@ -136,6 +136,11 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     (the flexible benchmark: n = 2 and 16 elements do not converge, n = 8 needs tol 1e-4 and 29
     iterations; Gauss–Newton: 4 to 9 iterations at tol 1e-6, docs/flexible.md §2). Ipopt, also as the
     fallback of a failed SQP, uses L-BFGS.
+    ``accuracy``: a true tracking error to reach, in output units (max over time of ‖y − y_d‖₂ of the
+    inputs replayed open loop, :meth:`Solution.verify`). The solve is repeated with more steps per
+    interval, each from the last one's nodes, until the replay meets it or M reaches ``max_M``
+    (``umdms._accuracy``); ``settings["accuracy"]`` reports each round, and a request not met makes
+    the result a failure that says so.
 
     Returns a :class:`Solution`; a failed solve has ``success = False`` and says why. Raises TypeError
     or ValueError for bad arguments, and ValueError when the trajectory leaves the workspace (no
@@ -156,6 +161,15 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     progress = flag(progress, "progress")
     if warm_start is not None:
         check_warm_start(warm_start, problem)
+    if accuracy is not None:
+        accuracy, max_M = _accuracy.check_accuracy(accuracy, max_M)
+        return _accuracy.refine(
+            lambda m, start: solve_dms(problem, N=N, M=m, rho_inf=rho, threads=threads, tol=tol, max_iter=max_iter,
+                                       initial_guess=initial_guess, warm_start=start, progress=progress,
+                                       ipopt_options=ipopt_options, newton_tol=newton_tol,
+                                       newton_max_iter=newton_max_iter, line_search=line_search,
+                                       nlp_solver=nlp_solver, hessian=hessian),
+            M, accuracy, max(max_M, M), warm_start, progress)
 
     t_total = time.perf_counter()
     model = problem.model
