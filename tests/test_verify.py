@@ -129,3 +129,69 @@ def test_accuracy_arguments():
         umdms.solve_dms(problem, N=10, accuracy="fine", progress=False)
     with pytest.raises(ValueError, match="max_M"):
         umdms.solve_dms(problem, N=10, accuracy=1e-3, max_M=0, progress=False)
+
+
+def interval_end(model, sol, k, M):
+    H = sol.t_nodes[1] - sol.t_nodes[0]
+    r = umdms.interval_map(model, sol.q_nodes[k], sol.v_nodes[k], sol.u_nodes[k], sol.u_nodes[k + 1], sol.t_nodes[k],
+                           H / M, M, sensitivities=False, tol=1e-13, max_iter=100)
+    return np.concatenate([r.q_end, r.v_end])
+
+
+def test_extrapolated_interval_map_is_third_order_in_the_positions():
+    """On a benchmark interval, against 1280 steps: generalized-α's end positions converge 4× per halving
+    of h (second order), the extrapolation (4 F_{h/2} − F_h)/3 of M and 2M steps 7× or more (measured 14
+    and 19, between third and fourth order), and at M = 4 they are 100 times more accurate than 2M = 8
+    steps alone. The end velocities do not gain (measured 0.5× … 1.7× at M = 2 … 8: they carry the
+    transient of generalized-α's algorithmic acceleration, which has no expansion in h at small M)."""
+    problem = cart_three_arms_problem()
+    sol = umdms.solve_dms(problem, N=80, M=5, threads=2, progress=False)
+    model, k, r = problem.model, 40, problem.model.nq
+    ref = interval_end(model, sol, k, 1280)
+    plain, extrap = [], []
+    for M in (2, 4, 8):
+        a, b = interval_end(model, sol, k, M), interval_end(model, sol, k, 2 * M)
+        plain.append(np.abs(b - ref)[:r].max())
+        extrap.append(np.abs((4 * b - a) / 3 - ref)[:r].max())
+    print("plain", plain, "extrapolated", extrap)
+    assert all(3.8 < plain[i] / plain[i + 1] < 4.2 for i in range(2))
+    assert all(extrap[i] / extrap[i + 1] > 7.0 for i in range(2))
+    assert extrap[1] < 1e-2 * plain[1]
+
+
+def test_extrapolated_dms_jacobian_and_accuracy():
+    """The extrapolated NLP's Jacobian is the derivative of its constraints (central differences along
+    random directions, 1e-6); on the benchmark, 2 + 4 steps per interval track 20 times better than
+    generalized-α with 5 (measured 2.7e-6 against 6.4e-5 m) and the nodes drift off Φ = 0 by O(h³)
+    only (measured 8e-11)."""
+    from umdms._extrapolation import ExtrapolatedNLP
+    problem = cart_three_arms_problem()
+    N = 10
+    t = problem.t0 + (problem.tf - problem.t0) * np.arange(N + 1) / N
+    from umdms.shooting import rigid_motion
+    rig = rigid_motion(problem, t)
+    x = np.hstack([rig.q, rig.v, rig.u]).ravel()
+    x = x + 1e-3 * np.random.default_rng(2).standard_normal(x.size)
+
+    def nlp(M):
+        s = umdms._core.ShootingSettings(N=N, M=M, t0=problem.t0, tf=problem.tf, newton=umdms._core.NewtonSettings(tol=1e-13))
+        return umdms._core.ShootingNLP(problem.model.core, s, problem.trajectory(t), problem.objective_terms(N, rig.q))
+
+    ex = ExtrapolatedNLP(nlp(2), nlp(4))
+    out = ex.evaluate(x, True)
+    rows, cols = ex.jacobian_structure()
+    J = np.zeros((ex.n_constraints, ex.n_variables))
+    np.add.at(J, (rows, cols), out["jac"])
+    rng = np.random.default_rng(4)
+    for _ in range(3):
+        d = rng.standard_normal(x.size)
+        eps = 1e-6
+        fd = (np.asarray(ex.evaluate(x + eps * d, False)["c"]) - np.asarray(ex.evaluate(x - eps * d, False)["c"])) / (2 * eps)
+        assert np.abs(fd - J @ d).max() < 1e-6 * np.abs(J @ d).max()
+    plain = umdms.solve_dms(problem, N=80, M=5, threads=2, progress=False)
+    extrap = umdms.solve_dms(problem, N=80, M=2, threads=2, progress=False, integrator="extrapolated")
+    assert extrap.success and extrap.settings["M"] == 4 and extrap.settings["integrator"] == "extrapolated"
+    assert extrap.verify().tracking_error < 0.1 * plain.verify().tracking_error
+    assert extrap.settings["extrapolation"]["node_constraint_drift"] < 1e-8
+    with pytest.raises(ValueError, match="integrator must be one of"):
+        umdms.solve_dms(problem, N=10, integrator="rk4", progress=False)

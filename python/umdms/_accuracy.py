@@ -29,9 +29,10 @@ def check_accuracy(accuracy: Any, max_M: Any) -> tuple[float, int]:
 
 
 def refine(solve: Callable[[int, Any], Any], M: int, accuracy: float, max_M: int, warm_start: Any,
-           progress: bool) -> Any:
+           progress: bool, order: int = 2) -> Any:
     """``solve(M, warm_start)`` → Solution, repeated with finer M until its verify() tracking error is at
-    most ``accuracy`` or M reaches ``max_M`` (or MAX_ROUNDS rounds). Returns the last Solution with
+    most ``accuracy`` or M reaches ``max_M`` (or MAX_ROUNDS rounds); ``order``: the integrator's (2 for
+    generalized-α, 3 extrapolated), for the next M. Returns the last Solution with
     ``settings["accuracy"]``: the request, what was reached, whether it was met, and each round's M,
     tracking error, solve and verify times. A request not met makes the Solution a failure that says so."""
     rounds: list[dict[str, Any]] = []
@@ -50,14 +51,15 @@ def refine(solve: Callable[[int, Any], Any], M: int, accuracy: float, max_M: int
                        "iterations": sol.iterations})
         if error <= accuracy or M >= max_M or len(rounds) >= MAX_ROUNDS:
             break
-        M_next = min(max_M, max(M + 1, math.ceil(M * math.sqrt(error / (SAFETY * accuracy)))))
+        M_next = min(max_M, max(M + 1, math.ceil(M * (error / (SAFETY * accuracy)) ** (1.0 / order))))
         if progress:
             print(f"umdms DMS accuracy: M = {M}: tracking error {error:.2e} > {accuracy:.2e}; solving again "
                   f"with M = {M_next} from these nodes", flush=True)
         M, warm_start = M_next, sol
     reached = rounds[-1]["tracking_error"] if rounds else math.nan
     met = bool(rounds) and reached <= accuracy
-    sol.settings["accuracy"] = {"requested": accuracy, "reached": reached, "met": met, "M": M, "rounds": rounds}
+    sol.settings["accuracy"] = {"requested": accuracy, "reached": reached, "met": met, "M": M, "rounds": rounds,
+                                "order": order}
     if sol.success and not met:
         sol.success = False
         why = f"M reached max_M = {max_M}" if M >= max_M else f"{len(rounds)} rounds"

@@ -13,6 +13,7 @@ from ._checks import available_cores, finite_number, flag, newton_iterations, th
 from .integrator import check_constraint_rank, check_equilibrium_path
 from .nlp import (DEFAULT_IPOPT_OPTIONS, HESSIANS, NLP_SOLVERS, check_size, check_solver_args,  # noqa: F401
                   nlp_solution, resolve_hessian, resolve_nlp_solver, run_nlp, shooting_memory)
+from ._extrapolation import INTEGRATORS, ExtrapolatedNLP
 from .problem import InverseDynamicsProblem
 from .solution import Solution
 
@@ -99,7 +100,8 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
               warm_start: Optional[Solution] = None, progress: bool = True,
               ipopt_options: Optional[Mapping[str, Any]] = None, newton_tol: float = 1e-12,
               newton_max_iter: int = 25, line_search: str = "auto", nlp_solver: str = "auto",
-              hessian: str = "auto", accuracy: Optional[float] = None, max_M: int = 200) -> Solution:
+              hessian: str = "auto", accuracy: Optional[float] = None, max_M: int = 200,
+              integrator: str = "generalized-alpha") -> Solution:
     """Feedforward inputs by direct multiple shooting (paper sections 3–7).
 
     N shooting intervals of M generalized-α steps (ρ∞, h = (tf − t0)/(N M)); one evaluation per
@@ -136,6 +138,10 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     (the flexible benchmark: n = 2 and 16 elements do not converge, n = 8 needs tol 1e-4 and 29
     iterations; Gauss–Newton: 4 to 9 iterations at tol 1e-6, docs/flexible.md §2). Ipopt, also as the
     fallback of a failed SQP, uses L-BFGS.
+    ``integrator``: "generalized-alpha" (the paper's, second order) or "extrapolated": each interval
+    also with 2M steps of h/2 and the NLP on (4 F_{h/2} − F_h)/3, third order, exact Jacobian, three
+    times the integration (``umdms._extrapolation``; the dense arrays are the 2M-step integration and
+    ``settings["M"]`` says 2M).
     ``accuracy``: a true tracking error to reach, in output units (max over time of ‖y − y_d‖₂ of the
     inputs replayed open loop, :meth:`Solution.verify`). The solve is repeated with more steps per
     interval, each from the last one's nodes, until the replay meets it or M reaches ``max_M``
@@ -161,6 +167,11 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     progress = flag(progress, "progress")
     if warm_start is not None:
         check_warm_start(warm_start, problem)
+    if not isinstance(integrator, str) or integrator not in INTEGRATORS:
+        raise ValueError(f"integrator must be one of {list(INTEGRATORS)}, got {integrator!r}")
+    extrapolated = integrator == "extrapolated"
+    if extrapolated:
+        check_size(problem.model, N, 2 * M)
     if accuracy is not None:
         accuracy, max_M = _accuracy.check_accuracy(accuracy, max_M)
         return _accuracy.refine(
@@ -168,8 +179,8 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
                                        initial_guess=initial_guess, warm_start=start, progress=progress,
                                        ipopt_options=ipopt_options, newton_tol=newton_tol,
                                        newton_max_iter=newton_max_iter, line_search=line_search,
-                                       nlp_solver=nlp_solver, hessian=hessian),
-            M, accuracy, max(max_M, M), warm_start, progress)
+                                       nlp_solver=nlp_solver, hessian=hessian, integrator=integrator),
+            M, accuracy, max(max_M, M), warm_start, progress, order=3 if extrapolated else 2)
 
     t_total = time.perf_counter()
     model = problem.model
@@ -187,10 +198,16 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     check_constraint_rank(model, x0[:r], "the initial guess")
 
     Y_nodes = problem.trajectory(t_nodes)
-    settings = _core.ShootingSettings(N=N, M=M, t0=problem.t0, tf=problem.tf, rho_inf=rho, threads=threads,
-                                      newton=_core.NewtonSettings(tol=newton_tol, max_iter=newton_max_iter))
-    nlp = _core.ShootingNLP(model.core, settings, Y_nodes, problem.objective_terms(N, rigid.q))
-    banner = (f"umdms DMS: N = {N}, M = {M}, h = {nlp.step:.4g} s, rho_inf = {rho}, threads = {threads}, "
+    terms = problem.objective_terms(N, rigid.q)
+
+    def shooting_nlp(steps: int) -> Any:
+        settings = _core.ShootingSettings(N=N, M=steps, t0=problem.t0, tf=problem.tf, rho_inf=rho, threads=threads,
+                                          newton=_core.NewtonSettings(tol=newton_tol, max_iter=newton_max_iter))
+        return _core.ShootingNLP(model.core, settings, Y_nodes, terms)
+
+    nlp = ExtrapolatedNLP(shooting_nlp(M), shooting_nlp(2 * M)) if extrapolated else shooting_nlp(M)
+    banner = (f"umdms DMS: N = {N}, M = {M}{f' and {2 * M} (extrapolated)' if extrapolated else ''}, "
+              f"h = {nlp.step:.4g} s, rho_inf = {rho}, threads = {threads}, "
               f"{nlp.n_variables} variables, {nlp.n_constraints} constraints, core {_core.build}")
     run = run_nlp(nlp, x0, N + 1, nx, problem.internal, r, tol, max_iter, options, progress, banner,
                   line_search, "umdms DMS", nlp_solver, threads,
@@ -203,11 +220,15 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
         success = False
         message += f"; replaying the solution failed: {replay_error}"
     t_dense = time.perf_counter() - t_dense
-    settings = {"N": N, "M": M, "rho_inf": rho, "threads": threads, "tol": tol, "max_iter": max_iter,
+    settings = {"N": N, "M": 2 * M if extrapolated else M, "rho_inf": rho, "integrator": integrator,
+                "threads": threads, "tol": tol, "max_iter": max_iter,
                 "initial_guess": "warm_start" if warm_start is not None else initial_guess,
                 "newton_tol": newton_tol, "newton_max_iter": newton_max_iter, "line_search": line_search,
                 "hessian": hessian if run.nlp_solver == "sqp" else "limited-memory", "h": nlp.step, "t0": problem.t0,
                 "tf": problem.tf, "initial_objective": float(nlp.objective(x0)[0])}
+    if extrapolated:  # the O(h³) constraint drift the combination leaves at the nodes
+        drift = max(float(np.abs(model.evaluate(q, what=("Phi",)).Phi).max(initial=0.0)) for q in nodes["q_nodes"])
+        settings["extrapolation"] = {"M": M, "node_constraint_drift": drift}
     sol = nlp_solution(problem, "dms", run, nodes, steps, success, message, t_total, t_guess, t_dense, settings,
                        "umdms DMS", progress)
     sys.stdout.flush()
