@@ -109,3 +109,17 @@ def test_arguments_and_undamped_zeros():
     with pytest.raises(ValueError, match="newton_tol"):
         solve_stable_inversion(cart_three_arms_problem(), N=40, discretization="shooting", newton_tol=0.0,
                                progress=False)
+
+
+def test_extrapolated_stable_inversion_tracks_better():
+    """The extrapolated interval maps in the shooting stable inversion: 2 + 4 steps track the benchmark
+    ten times better than generalized-α with 5 (the same gain as in DMS); the option needs the shooting
+    discretization."""
+    problem = cart_three_arms_problem()
+    plain = solve_stable_inversion(problem, N=80, M=5, discretization="shooting", progress=False)
+    extrap = solve_stable_inversion(problem, N=80, M=2, discretization="shooting", integrator="extrapolated",
+                                    progress=False)
+    assert extrap.success and extrap.settings["M"] == 4
+    assert extrap.verify().tracking_error < 0.1 * plain.verify().tracking_error
+    with pytest.raises(ValueError, match="needs discretization='shooting'"):
+        solve_stable_inversion(problem, N=80, integrator="extrapolated", progress=False)

@@ -195,3 +195,16 @@ def test_extrapolated_dms_jacobian_and_accuracy():
     assert extrap.settings["extrapolation"]["node_constraint_drift"] < 1e-8
     with pytest.raises(ValueError, match="integrator must be one of"):
         umdms.solve_dms(problem, N=10, integrator="rk4", progress=False)
+
+
+def test_three_methods_track_alike():
+    """DMS, direct transcription and both stable inversions of the benchmark, verified by the same
+    replay: their true tracking errors agree within 10 % (measured 6.44e-5, 6.30e-5, 6.30e-5 and 6.44e-5
+    m), though their dense errors differ by orders of magnitude."""
+    p = cart_three_arms_problem()
+    sols = [umdms.solve_dms(p, N=80, M=5, threads=2, progress=False), umdms.solve_dt(p, N=400, progress=False),
+            umdms.solve_stable_inversion(p, N=400, progress=False),
+            umdms.solve_stable_inversion(p, N=80, M=5, discretization="shooting", progress=False)]
+    errors = [s.verify().tracking_error for s in sols]
+    assert all(s.success for s in sols)
+    assert max(errors) < 1.1 * min(errors), errors

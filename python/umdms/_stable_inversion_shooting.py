@@ -34,6 +34,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from . import _core
+from ._extrapolation import ExtrapolatedNLP
 from .problem import InverseDynamicsProblem
 from .shooting import node_and_step_values, rigid_motion
 from .solution import Solution
@@ -103,7 +104,7 @@ def boundary_rows(model: Any, q_start: np.ndarray, q_end: np.ndarray, h: float) 
 
 
 def solve(problem: InverseDynamicsProblem, N: int, M: int, rho: float, tol: float, max_iter: int, progress: bool,
-          threads: int, newton_tol: float, newton_max_iter: int) -> Solution:
+          threads: int, newton_tol: float, newton_max_iter: int, integrator: str = "generalized-alpha") -> Solution:
     """The checked arguments of :func:`umdms.solve_stable_inversion` with discretization="shooting"."""
     t_total = time.perf_counter()
     model = problem.model
@@ -114,10 +115,14 @@ def solve(problem: InverseDynamicsProblem, N: int, M: int, rho: float, tol: floa
     x = np.hstack([rigid.q, rigid.v, rigid.u]).ravel()
     _, Yd, _ = problem.trajectory.evaluate(t_nodes[[0, -1]])
     Y_nodes = problem.trajectory(t_nodes)
-    settings = _core.ShootingSettings(N=N, M=M, t0=problem.t0, tf=problem.tf, rho_inf=rho, threads=threads,
-                                      newton=_core.NewtonSettings(tol=newton_tol, max_iter=newton_max_iter))
-    nlp = _core.ShootingNLP(model.core, settings, Y_nodes, [])
-    bc0, bcf, resolved = boundary_rows(model, rigid.q[0], rigid.q[-1], nlp.step)
+    def shooting_nlp(steps: int) -> Any:
+        settings = _core.ShootingSettings(N=N, M=steps, t0=problem.t0, tf=problem.tf, rho_inf=rho, threads=threads,
+                                          newton=_core.NewtonSettings(tol=newton_tol, max_iter=newton_max_iter))
+        return _core.ShootingNLP(model.core, settings, Y_nodes, [])
+
+    nlp = ExtrapolatedNLP(shooting_nlp(M), shooting_nlp(2 * M)) if integrator == "extrapolated" else shooting_nlp(M)
+    # the resolution test on the coarse step where the maps are extrapolated: the conservative one
+    bc0, bcf, resolved = boundary_rows(model, rigid.q[0], rigid.q[-1], (problem.tf - problem.t0) / (N * M))
     n, n_c = nlp.n_variables, nlp.n_constraints
     n_rows = n_c + bc0[0].shape[0] + bcf[0].shape[0] + 2 * model.n_outputs
     if n_rows != n:
@@ -195,7 +200,8 @@ def solve(problem: InverseDynamicsProblem, N: int, M: int, rho: float, tol: floa
     sol = Solution(model=model, method="si", **nodes, **steps, internal_coefficients=problem.internal,
                    internal_name=problem.internal_name, success=status == 0, status=status, message=message,
                    iterations=max(len(history) - 1, 0), objective=float("nan"), history=history, timings={"total": total},
-                   settings={"N": N, "M": M, "rho_inf": rho, "tol": tol, "max_iter": max_iter, "h": nlp.step,
+                   settings={"N": N, "M": 2 * M if integrator == "extrapolated" else M, "integrator": integrator,
+                             "rho_inf": rho, "tol": tol, "max_iter": max_iter, "h": nlp.step,
                              "t0": problem.t0, "tf": problem.tf, "discretization": "shooting", "threads": threads,
                              "newton_tol": newton_tol, "newton_max_iter": newton_max_iter,
                              "resolved_unstable_poles": [[float(p.real), float(p.imag)] for p in resolved]})

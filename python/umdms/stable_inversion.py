@@ -20,6 +20,7 @@ from typing import Any, Optional
 import numpy as np
 
 from . import _core, _stable_inversion_shooting
+from ._extrapolation import INTEGRATORS
 from ._checks import finite_number, flag, newton_iterations, thread_count
 from .integrator import check_constraint_rank
 from .problem import InverseDynamicsProblem
@@ -76,7 +77,8 @@ def _output_acceleration_row(model: Any, q0, v0, vd0, ydd0):
 def solve_stable_inversion(problem: InverseDynamicsProblem, N: int = 240, rho_inf: float = 0.8,
                            tol: Optional[float] = None, max_iter: int = 30, progress: bool = True, *,
                            discretization: str = "transcription", M: int = 5, threads: Optional[int] = None,
-                           newton_tol: float = 1e-12, newton_max_iter: int = 25) -> Solution:
+                           newton_tol: float = 1e-12, newton_max_iter: int = 25,
+                           integrator: str = "generalized-alpha") -> Solution:
     """Stable inverse of the problem's model and trajectory (the objective is not used).
 
     ``discretization``: "transcription" (default): N steps of the direct transcription's
@@ -85,7 +87,7 @@ def solve_stable_inversion(problem: InverseDynamicsProblem, N: int = 240, rho_in
     constraints, the boundary rows set only for the modes the step resolves
     (:mod:`umdms._stable_inversion_shooting`), Newton to a scaled |F|∞ ≤ tol (default 1e-8), the
     intervals integrated in parallel on ``threads`` with the integrator's ``newton_tol`` and
-    ``newton_max_iter`` (as in :func:`umdms.solve_dms`). Models with beams need "shooting": their stiff
+    ``newton_max_iter`` and ``integrator`` (as in :func:`umdms.solve_dms`). Models with beams need "shooting": their stiff
     modes make the transcription's Newton matrix singular to working precision (docs/flexible.md §4).
 
     Returns a :class:`Solution` (method "si"); ``success`` is False with a message if Newton does not
@@ -96,15 +98,21 @@ def solve_stable_inversion(problem: InverseDynamicsProblem, N: int = 240, rho_in
     if not isinstance(discretization, str) or discretization not in DISCRETIZATIONS:
         raise ValueError(f"discretization must be one of {list(DISCRETIZATIONS)}, got {discretization!r}")
     check_constraint_rank(problem.model, problem.model.q_ref, "problem.model", y_d=problem.trajectory(problem.t0))
+    if not isinstance(integrator, str) or integrator not in INTEGRATORS:
+        raise ValueError(f"integrator must be one of {list(INTEGRATORS)}, got {integrator!r}")
+    if integrator != "generalized-alpha" and discretization != "shooting":
+        raise ValueError("integrator='extrapolated' needs discretization='shooting'")
     if discretization == "shooting":
         N, M = check_size(problem.model, N, M)
+        if integrator == "extrapolated":
+            check_size(problem.model, N, 2 * M)
         rho, tol, max_iter, _ = check_solver_args(rho_inf, 1e-8 if tol is None else tol, max_iter, "rigid", None)
         newton_tol = finite_number(newton_tol, "newton_tol")
         if newton_tol <= 0:
             raise ValueError("newton_tol must be > 0")
         return _stable_inversion_shooting.solve(problem, N, M, rho, tol, max_iter, flag(progress, "progress"),
                                                 thread_count(threads), newton_tol,
-                                                newton_iterations(newton_max_iter, "newton_max_iter"))
+                                                newton_iterations(newton_max_iter, "newton_max_iter"), integrator)
     tol = 1e-9 if tol is None else tol
     N, _ = check_size(problem.model, N, 1, "stable inversion", width=dt_node_width(problem.model))  # DT's NLP
     rho, tol, max_iter, _ = check_solver_args(rho_inf, tol, max_iter, "rigid", None)
