@@ -193,6 +193,7 @@ def test_extrapolated_dms_jacobian_and_accuracy():
     assert extrap.success and extrap.settings["M"] == 4 and extrap.settings["integrator"] == "extrapolated"
     assert extrap.verify().tracking_error < 0.1 * plain.verify().tracking_error
     assert extrap.settings["extrapolation"]["node_constraint_drift"] < 1e-8
+    assert np.isnan(extrap.verify().solve_step_error)
     with pytest.raises(ValueError, match="integrator must be one of"):
         umdms.solve_dms(problem, N=10, integrator="rk4", progress=False)
 

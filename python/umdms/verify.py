@@ -47,7 +47,8 @@ class VerifyReport:
     mismatch (∞-norms) of its fine replay's end with the next node; ``discretization_error``: the
     largest output mismatch among them; ``solve_step_error``: max ‖y‖∞ difference between an open-loop
     replay at the solve's own step and the finest one (the global error of integrating at that step,
-    which is what the tracking error is made of where the solve converged); ``t``, ``y`` (the replay on
+    which is what the tracking error is made of where the solve converged; NaN for an extrapolated
+    solve, whose scheme no generalized-α replay reproduces); ``t``, ``y`` (the replay on
     the solution's grid) and ``y_desired``.
     """
 
@@ -134,9 +135,12 @@ def verify(sol: Any, trajectory: Any = None, *, first_refinement: int = 2, max_r
     i_max = e.argmax(axis=0)
     tracking = float(np.linalg.norm(y - y_d, axis=1).max())
     on_grid = 2 ** k  # replay steps per solve step
-    coarse = _replay(sol, h_solve, rho, newton)
-    n_c = min(len(coarse.q), len(run.q[::on_grid]))
-    solve_step_error = float(np.abs(_core.outputs(sol.model.core, coarse.q[:n_c]) - y[::on_grid][:n_c]).max())
+    if sol.settings.get("integrator", "generalized-alpha") == "generalized-alpha":
+        coarse = _replay(sol, h_solve, rho, newton)
+        n_c = min(len(coarse.q), len(run.q[::on_grid]))
+        solve_step_error = float(np.abs(_core.outputs(sol.model.core, coarse.q[:n_c]) - y[::on_grid][:n_c]).max())
+    else:  # an open-loop generalized-α replay at the solve's step says nothing of an extrapolated scheme
+        solve_step_error = math.nan
     internal = run.q[::on_grid] @ sol.internal_coefficients
     n_grid = min(len(internal), len(sol.q))
     deviation = float(np.abs(internal[:n_grid] - sol.internal[:n_grid]).max())
