@@ -120,6 +120,40 @@ def test_accuracy_not_met_is_a_failure_that_says_so():
     assert acc["reached"] > 1e-5
 
 
+def test_accuracy_limited_by_N_stops_and_says_so():
+    """At N = 40 the benchmark's tracking error has a floor of 1.7e-5 m whatever M (the outputs are
+    pinned at the nodes only): asked for 1e-6 the loop sees its second round gain far less than the h²
+    law predicts and stops, naming N, instead of running on to max_M."""
+    sol = umdms.solve_dms(cart_three_arms_problem(), N=40, M=5, threads=2, progress=False, accuracy=1e-6)
+    acc = sol.settings["accuracy"]
+    assert not sol.success and not acc["met"] and len(acc["rounds"]) == 2
+    assert "increase N" in sol.message and acc["M"] < 200
+
+
+def test_solution_with_a_local_trajectory_pickles():
+    """A trajectory class defined in a function does not pickle; the Solution still does, without it."""
+    import pickle
+
+    from umdms import trajectory as tr
+
+    class Local(tr.Trajectory):
+        n_outputs = 1
+
+        def __init__(self, inner):
+            self.inner = inner
+
+        def _evaluate(self, t):
+            return self.inner.evaluate(t)
+
+    p = two_mass_dms_problem()
+    local = umdms.InverseDynamicsProblem(p.model, Local(p.trajectory), p.t0, p.tf, p.terms)
+    sol = umdms.solve_dms(local, N=20, M=5, threads=1, progress=False)
+    assert sol.verify().tracking_error > 0
+    back = pickle.loads(pickle.dumps(sol))
+    assert back == sol and back.trajectory is None
+    assert back.verify(p.trajectory).tracking_error == sol.verify().tracking_error
+
+
 def test_accuracy_arguments():
     problem = two_mass_dms_problem()
     for bad in (0.0, -1e-3, float("nan")):
@@ -129,6 +163,8 @@ def test_accuracy_arguments():
         umdms.solve_dms(problem, N=10, accuracy="fine", progress=False)
     with pytest.raises(ValueError, match="max_M"):
         umdms.solve_dms(problem, N=10, accuracy=1e-3, max_M=0, progress=False)
+    with pytest.raises(ValueError, match="max_M must be >= M = 8"):
+        umdms.solve_dms(problem, N=10, M=8, accuracy=1e-3, max_M=5, progress=False)
 
 
 def interval_end(model, sol, k, M):

@@ -69,9 +69,14 @@ def plot_output_error(sol: Solution, ax: Any = None) -> Figure:
     ax.semilogy(sol.t, shown, lw=1.0, label="every step")
     ax.semilogy(sol.t[::stride], shown[::stride], "o", ms=2.5, label="shooting nodes")
     ax.axhline(rounding, ls="--", lw=0.8, color="0.5", label=f"rounding level {rounding:.1e}")
+    return _log_error_axes(fig, ax, "max |y_i - y_d,i|" + _joined(_units(sol)[1]), "output error")
+
+
+def _log_error_axes(fig: Figure, ax: Any, ylabel: str, title: str) -> Figure:
+    """The labels, legend and grid of an error-over-time plot."""
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("max |y_i - y_d,i|" + _joined(_units(sol)[1]))
-    ax.set_title("output error")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
     ax.legend(fontsize="small")
     ax.grid(True, which="both", alpha=0.3)
     return fig
@@ -91,12 +96,7 @@ def plot_tracking_error(sol: Solution, report: Any, ax: Any = None) -> Figure:
     if defects.size and np.any(np.isfinite(defects)):
         ax.semilogy(sol.t_nodes[1:], np.maximum(defects, floor), "o", ms=2.5,
                     label=f"local defect of each interval (max {report.discretization_error:.2e})")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("|y - y_d|" + _joined(_units(sol)[1]))
-    ax.set_title("true tracking error")
-    ax.legend(fontsize="small")
-    ax.grid(True, which="both", alpha=0.3)
-    return fig
+    return _log_error_axes(fig, ax, "|y - y_d|" + _joined(_units(sol)[1]), "true tracking error")
 
 
 def _internal_unit(sol: Solution) -> str:

@@ -173,14 +173,14 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     if extrapolated:
         check_size(problem.model, N, 2 * M)
     if accuracy is not None:
-        accuracy, max_M = _accuracy.check_accuracy(accuracy, max_M)
+        accuracy, max_M = _accuracy.check_accuracy(accuracy, max_M, M)
         return _accuracy.refine(
             lambda m, start: solve_dms(problem, N=N, M=m, rho_inf=rho, threads=threads, tol=tol, max_iter=max_iter,
                                        initial_guess=initial_guess, warm_start=start, progress=progress,
                                        ipopt_options=ipopt_options, newton_tol=newton_tol,
                                        newton_max_iter=newton_max_iter, line_search=line_search,
                                        nlp_solver=nlp_solver, hessian=hessian, integrator=integrator),
-            M, accuracy, max(max_M, M), warm_start, progress, order=3 if extrapolated else 2)
+            M, accuracy, max_M, warm_start, progress, order=3 if extrapolated else 2)
 
     t_total = time.perf_counter()
     model = problem.model

@@ -96,6 +96,19 @@ class Solution:
     # compared: a loaded Solution has none).
     trajectory = None
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle without a trajectory that does not pickle (a class defined in a function): a Solution
+        must pickle whatever y_d it was solved for; verify() then needs the trajectory given."""
+        import pickle
+
+        state = dict(self.__dict__)
+        if state.get("trajectory") is not None:
+            try:
+                pickle.dumps(state["trajectory"])
+            except Exception:  # noqa: BLE001 - any failure to pickle it: leave it out
+                state["trajectory"] = None
+        return state
+
     # ------------------------------------------------------------------ derived quantities
     @property
     def internal(self) -> np.ndarray:

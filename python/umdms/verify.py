@@ -40,11 +40,12 @@ class VerifyReport:
 
     ``tracking_error``: max over the replay's steps of ‖y − y_d‖₂; ``output_errors`` (n_y,) and
     ``output_error_times`` (n_y,) the largest |y_i − y_d,i| and where; ``replay_error``: the estimate of
-    the replay's own error (0 where one replay only); ``converged``: whether that estimate is at most a
+    the replay's own error (NaN where one replay only); ``converged``: whether that estimate is at most a
     tenth of the tracking error (or below 1e-12); ``h``: the replay's step and ``refinements`` the
     halvings of the solve's step it took; ``internal_deviation``: max |c·q| difference from the
-    solution on its grid; ``local_defects`` (N, 3): per interval the output, position and velocity
-    mismatch (∞-norms) of its fine replay's end with the next node; ``discretization_error``: the
+    solution on its grid (NaN where the grids differ); ``local_defects`` (N, 3): per interval the output,
+    position and velocity mismatch (∞-norms) of its fine replay's end with the next node (NaN where not
+    computed or where the interval fails); ``discretization_error``: the
     largest output mismatch among them; ``solve_step_error``: max ‖y‖∞ difference between an open-loop
     replay at the solve's own step and the finest one (the global error of integrating at that step,
     which is what the tracking error is made of where the solve converged; NaN for an extrapolated
@@ -135,16 +136,19 @@ def verify(sol: Any, trajectory: Any = None, *, first_refinement: int = 2, max_r
     i_max = e.argmax(axis=0)
     tracking = float(np.linalg.norm(y - y_d, axis=1).max())
     on_grid = 2 ** k  # replay steps per solve step
+    solve_step_error = math.nan  # an extrapolated scheme has no generalized-α replay at its step
     if sol.settings.get("integrator", "generalized-alpha") == "generalized-alpha":
-        coarse = _replay(sol, h_solve, rho, newton)
-        n_c = min(len(coarse.q), len(run.q[::on_grid]))
-        solve_step_error = float(np.abs(_core.outputs(sol.model.core, coarse.q[:n_c]) - y[::on_grid][:n_c]).max())
-    else:  # an open-loop generalized-α replay at the solve's step says nothing of an extrapolated scheme
-        solve_step_error = math.nan
+        try:
+            coarse = _replay(sol, h_solve, rho, newton)
+            grid = y[::on_grid]
+            if len(coarse.q) == len(grid):
+                solve_step_error = float(np.abs(_core.outputs(sol.model.core, coarse.q) - grid).max())
+        except IntegrationError:  # the solve's step fails open loop where the fine one did not
+            pass
     internal = run.q[::on_grid] @ sol.internal_coefficients
-    n_grid = min(len(internal), len(sol.q))
-    deviation = float(np.abs(internal[:n_grid] - sol.internal[:n_grid]).max())
-    defects = np.zeros((len(sol.t_nodes) - 1, 3))
+    # the replay's grid is the solution's where the solution's steps are uniform (every solver's are)
+    deviation = (float(np.abs(internal - sol.internal).max()) if len(internal) == len(sol.q) else math.nan)
+    defects = np.full((len(sol.t_nodes) - 1, 3), np.nan)
     if local_defects:
         M_fine = max(1, int(round((sol.t_nodes[1] - sol.t_nodes[0]) / h)))
         for j in range(len(sol.t_nodes) - 1):
@@ -162,6 +166,7 @@ def verify(sol: Any, trajectory: Any = None, *, first_refinement: int = 2, max_r
     return VerifyReport(tracking_error=tracking, output_errors=e.max(axis=0), output_error_times=run.t[i_max],
                         replay_error=replay_error, converged=bool(replay_error <= max(0.1 * tracking, 1e-12)),
                         h=h, refinements=k, internal_deviation=deviation, local_defects=defects,
-                        discretization_error=float(np.nanmax(defects[:, 0])) if local_defects else math.nan,
+                        discretization_error=(float(np.nanmax(defects[:, 0])) if np.isfinite(defects[:, 0]).any()
+                                              else math.nan),
                         solve_step_error=solve_step_error,
                         t=run.t[::on_grid], y=y[::on_grid], y_desired=y_d[::on_grid])
