@@ -28,10 +28,10 @@ filter line search when this returns a failure.
 
 With ``hessian`` (the objective's Gauss–Newton Hessian, block-diagonal over the NLP's nodes) the
 iteration is a Gauss–Newton SQP instead: B = H(x) + σ I (σ = GAUSS_NEWTON_SIGMA times H's largest
-diagonal entry) at every iterate, no quasi-Newton pairs. Why: a strain-energy objective has curvatures that differ by
-EA L²/EI ≈ 2e5 per element, which a few L-BFGS pairs on σ I cannot represent (docs/flexible.md §2);
-the constraint curvature it neglects is small where the objective measures a deformation that the
-constraints nearly fix. The KKT solve stays the range-space one, in the variables x̃ = Lᵀ x of the
+diagonal entry) at every iterate, no quasi-Newton pairs. Why: a strain-energy objective has
+curvatures that differ by EA L²/EI ≈ 2e5 per element, which a few L-BFGS pairs on σ I cannot
+represent (docs/flexible.md §2); the constraint curvature it neglects is small where the objective
+measures a deformation that the constraints nearly fix. The KKT solve stays the range-space one, in the variables x̃ = Lᵀ x of the
 per-node Cholesky factor L Lᵀ = B (:class:`_NodeMetric`), where B is the identity.
 """
 from __future__ import annotations
