@@ -12,6 +12,8 @@ The CasADi side (``casadi`` from the ``bench`` extra) is set up as well as CasAD
   limited-memory one; same tol and constraint tolerance as umdms, MUMPS, same Ipopt linear algebra
   settings as umdms;
 - the variant "collocation": CasADi's own collocation integrator (Legendre, degree 3) instead of RK4;
+- the variants "-jit": the same NLP with its functions compiled by CasADi (jit, -O3; compile time
+  reported apart as setup), the setup a user who cares about speed runs;
 - the same rigid-motion initial guess as umdms.
 Setup (building the expression graphs and nlpsol) is not timed; the time is the nlpsol call.
 
@@ -28,7 +30,8 @@ relative model and umdms's absolute-coordinate model agree (same motion from the
 inputs).
 
     python bench/compare_casadi.py [--N 40 80 160 320 640 1280] [--M 5] [--threads 2] [--repeats 3]
-        [--variants rk4-lbfgs rk4-lbfgs-map rk4-exact-map collocation-lbfgs-map] [--json out.json]
+        [--variants rk4-lbfgs rk4-lbfgs-map rk4-exact-map collocation-lbfgs-map rk4-lbfgs-jit rk4-lbfgs-map-jit]
+        [--json out.json]
 """
 from __future__ import annotations
 
@@ -46,7 +49,11 @@ from umdms.examples import (cart_three_arms_absolute, cart_three_arms_absolute_v
                             cart_three_arms_problem, cart_three_arms_relative)
 from umdms.shooting import default_threads, rigid_motion
 
-VARIANTS = ("rk4-lbfgs", "rk4-lbfgs-map", "rk4-exact-map", "collocation-lbfgs-map")
+VARIANTS = ("rk4-lbfgs", "rk4-lbfgs-map", "rk4-exact-map", "collocation-lbfgs-map", "rk4-lbfgs-jit",
+            "rk4-lbfgs-map-jit")
+# "-jit": the NLP's functions compiled to C by CasADi (nlpsol options jit, compiler "shell", -O3), as a
+# CasADi user who cares about speed runs it; the compile time is part of the setup and reported apart.
+JIT_OPTIONS = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O3"], "verbose": False}}
 
 
 def relative_model(data):
@@ -84,6 +91,8 @@ def relative_model(data):
 
 def build(variant, problem, f, yfun, N, M, threads):
     """nlpsol and the packing of the variables for one variant."""
+    jit = variant.endswith("-jit")
+    variant = variant[:-len("-jit")] if jit else variant
     t0, tf = problem.t0, problem.tf
     H = (tf - t0) / N
     h = H / M
@@ -125,6 +134,8 @@ def build(variant, problem, f, yfun, N, M, threads):
         "print_level": 0, "sb": "yes", "tol": 1e-6, "constr_viol_tol": 1e-6, "max_iter": 200,
         "hessian_approximation": "limited-memory" if "lbfgs" in variant else "exact",
         "mumps_permuting_scaling": 0, "mumps_scaling": 0, "mumps_pivot_order": 0}}
+    if jit:
+        opts.update(JIT_OPTIONS)
     solver = ca.nlpsol("S", "ipopt", {"x": w, "f": J, "g": g}, opts)
     return solver, g.size1(), t_nodes
 
@@ -183,8 +194,11 @@ def _import_casadi() -> None:
 
 def time_casadi(variant, problem, f, yfun, N, M, threads, repeats, max_seconds=float("inf")):
     """(solver stats, median solve time, slowest solve, dense error) of up to `repeats` CasADi solves
-    (fewer once one took longer than max_seconds)."""
+    (fewer once one took longer than max_seconds); the stats carry the setup time (compilation for a
+    "-jit" variant) as "setup_seconds"."""
+    t_setup = time.perf_counter()
     solver, _, t_nodes = build(variant, problem, f, yfun, N, M, threads)
+    t_setup = time.perf_counter() - t_setup
     w0, times = guess(problem, t_nodes), []
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -194,7 +208,8 @@ def time_casadi(variant, problem, f, yfun, N, M, threads, repeats, max_seconds=f
             break
     w = np.asarray(res["x"]).ravel()
     X, U = w[: 8 * (N + 1)].reshape(N + 1, 8), w[8 * (N + 1):].reshape(N + 1, 3)
-    return solver.stats(), statistics.median(times), max(times), reference_error(f, yfun, problem, t_nodes, X[0], U)
+    stats = dict(solver.stats(), setup_seconds=t_setup)
+    return stats, statistics.median(times), max(times), reference_error(f, yfun, problem, t_nodes, X[0], U)
 
 
 def main() -> None:
@@ -203,7 +218,8 @@ def main() -> None:
     ap.add_argument("--M", type=int, default=5)
     ap.add_argument("--threads", type=int, default=default_threads())
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS)
+    ap.add_argument("--variants", nargs="+", default=[v for v in VARIANTS if not v.endswith("-jit")],
+                    choices=VARIANTS, help="default: the interpreted ones (a -jit variant compiles for minutes per N)")
     ap.add_argument("--max-casadi-seconds", type=float, default=60.0,
                     help="skip a CasADi variant at larger N once one of its solves took longer than this")
     ap.add_argument("--equal-accuracy-max-N", type=int, default=320,
@@ -237,9 +253,11 @@ def main() -> None:
                                                   args.max_casadi_seconds)
             ok = stats["success"]
             print(f"{N:5d} {'casadi ' + variant:24s} {t_ca:10.3f} {stats['iter_count']:5d} "
-                  f"{'ok' if ok else 'FAILED':8s} {err:13.2e} {t_ca / t_umdms:14.1f}x", flush=True)
+                  f"{'ok' if ok else 'FAILED':8s} {err:13.2e} {t_ca / t_umdms:14.1f}x"
+                  f"  (setup {stats['setup_seconds']:.1f} s)", flush=True)
             rows.append({"N": N, "method": "casadi " + variant, "seconds": t_ca, "iterations": stats["iter_count"],
-                         "success": bool(ok), "dense_error": err, "umdms_speedup": t_ca / t_umdms})
+                         "success": bool(ok), "dense_error": err, "umdms_speedup": t_ca / t_umdms,
+                         "setup_seconds": stats["setup_seconds"]})
             if t_max > args.max_casadi_seconds:
                 slow.add(variant)
         # Equal accuracy: RK4 is fourth order, generalized-α second order, so at the same h CasADi's
