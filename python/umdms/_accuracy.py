@@ -72,6 +72,7 @@ def refine(solve: Callable[[int, Any], Any], M: int, accuracy: float, max_M: int
             rounds.append({"M": M, "failed": f"verify: {exc}", "solve_time": t_solve})
             why = f"the replay of the M = {M} solution failed ({exc})"
             break
+        sol.last_verify = report  # the CLI prints it without replaying again
         error = report.tracking_error
         rounds.append({"M": M, "tracking_error": error, "replay_error": report.replay_error,
                        "replay_converged": report.converged, "solve_time": t_solve,

@@ -107,7 +107,7 @@ def _solve(args: argparse.Namespace) -> int:
     sol.save(out / "solution.npz")
     report, replay_failure = None, ""
     try:
-        report = sol.verify()
+        report = sol.last_verify if sol.last_verify is not None else sol.verify()
     except (IntegrationError, ValueError) as exc:
         replay_failure = str(exc)
     summary = sol.summary()

@@ -93,8 +93,10 @@ class Solution:
     __hash__ = None  # mutable arrays inside: not hashable
 
     # The solve's desired trajectory, for verify(): set by the solvers, not a field (neither saved nor
-    # compared: a loaded Solution has none).
+    # compared: a loaded Solution has none). last_verify: the report of a verify() the solve already ran
+    # (an accuracy request's last round), likewise not saved.
     trajectory = None
+    last_verify = None
 
     def __getstate__(self) -> dict[str, Any]:
         """Pickle without a trajectory that does not pickle (a class defined in a function): a Solution

@@ -99,8 +99,9 @@ def verify(sol: Any, trajectory: Any = None, *, first_refinement: int = 2, max_r
     where the integrator fails)."""
     trajectory = trajectory if trajectory is not None else getattr(sol, "trajectory", None)
     if trajectory is None:
-        raise ValueError("trajectory: this Solution keeps no desired trajectory (one loaded from a file); "
-                         "pass the problem's, e.g. verify(sol, problem.trajectory)")
+        raise ValueError("trajectory: this Solution keeps no desired trajectory (one loaded from a file, or "
+                         "a copy made by dataclasses.replace); pass the problem's, e.g. verify(sol, "
+                         "problem.trajectory)")
     if getattr(trajectory, "n_outputs", None) != sol.model.n_outputs:
         raise ValueError(f"trajectory: it has {getattr(trajectory, 'n_outputs', None)} outputs, the model "
                          f"{sol.model.n_outputs}")
