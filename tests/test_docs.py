@@ -126,7 +126,7 @@ def check_the_five_bar(scope: dict, tmp: Path) -> None:
 CHECKS: dict[tuple[str, str], Callable[[dict, Path], None]] = {
     ("README.md", "Solving your own task"): check_solving_your_own_task,
     ("README.md", "Building a model"): check_building_a_model,
-    ("README.md", "The benchmark and its variants"): check_the_benchmark_and_its_variants,
+    ("examples.md", "§1 The paper's benchmark and its variants"): check_the_benchmark_and_its_variants,
     ("closed_loops.md", "§2 The five-bar parallel manipulator"): check_the_five_bar,
 }
 
