@@ -34,6 +34,7 @@ set(UMDMS_CORE_SOURCES
   cpp/src/statics.cpp
   cpp/src/step_matrix.cpp
   cpp/src/generalized_alpha.cpp
+  cpp/src/radau.cpp
   cpp/src/sensitivity.cpp
   cpp/src/integrator.cpp
   cpp/src/shooting.cpp

@@ -27,7 +27,13 @@ def test_settings_are_built_by_name_only():
     i = _core.IntegrationSettings(h=0.01, rho_inf=0.5)
     assert (i.h, i.rho_inf, i.newton.tol) == (0.01, 0.5, _core.NewtonSettings().tol)
     i.rho_inf = 0.9  # the generalized-alpha parameters follow
-    assert i.rho_inf == 0.9 and repr(i) == "IntegrationSettings(h=0.01, rho_inf=0.9, newton=NewtonSettings(tol=1e-10, max_iter=25, linear_algebra='auto'))"
+    assert i.rho_inf == 0.9 and repr(i) == ("IntegrationSettings(h=0.01, rho_inf=0.9, newton=NewtonSettings(tol=1e-10, "
+                                            "max_iter=25, linear_algebra='auto'), method='generalized-alpha', stages=3)")
+    i.method, i.stages = "radau-iia", 2
+    assert (i.method, i.stages) == ("radau-iia", 2)
+    with pytest.raises(ValueError, match="method must be 'generalized-alpha' or 'radau-iia'"):
+        i.method = "radau"
+    assert _core.ShootingSettings(method="radau-iia", stages=1).method == "radau-iia"
     with pytest.raises(ValueError, match="rho_inf"):
         i.rho_inf = 1.5
     with pytest.raises(TypeError):

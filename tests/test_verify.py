@@ -53,7 +53,9 @@ def test_tracking_error_brackets_the_exact_one():
     rep = sol.verify()
     assert np.all(rep.y[:, 0] > 0) and np.all(sol.q[:, 1] > sol.q[:, 0])  # the exact replay's linear range
     y_exact = exact_replay(sol, rep.t)
-    exact = float(np.abs(y_exact - problem.trajectory(rep.t)[:, 0]).max())
+    # the tracking error is a maximum over the replay's own (finer) steps: the exact one over the same times
+    t_fine = rep.t[0] + rep.h * np.arange(round((rep.t[-1] - rep.t[0]) / rep.h) + 1)
+    exact = float(np.abs(exact_replay(sol, t_fine) - problem.trajectory(t_fine)[:, 0]).max())
     print(f"exact {exact:.4e}, verify {rep.tracking_error:.4e} ± {rep.replay_error:.1e}, "
           f"dense {sol.output_error()['dense_max']:.2e}, solve step {rep.solve_step_error:.2e}")
     assert rep.converged and rep.replay_error < 0.1 * rep.tracking_error

@@ -20,6 +20,8 @@ namespace {
 // What the C++ integrator assumes of its settings, checked before it runs.
 const IntegrationSettings& checked(const IntegrationSettings& s) {
   if (!(s.h > 0.0) || !std::isfinite(s.h)) throw std::invalid_argument("settings.h must be a positive finite step");
+  if (s.method == Method::kRadauIIA && (s.stages < 1 || s.stages > 3))
+    throw std::invalid_argument("settings.stages must be 1, 2 or 3 (Radau IIA)");
   check_newton(s.newton, "settings.newton");
   return s;
 }
@@ -164,7 +166,7 @@ void bind_integrator(py::module_& m) {
         bool signalled = false;
         {
           py::gil_scoped_release release;
-          IntegratorWorkspace ws(*mo);
+          IntegratorWorkspace ws(*mo, set.method == Method::kRadauIIA ? set.stages : 0);
           rep = simulate(*mo, ws, set, t0, q0, v0, Ut, traj, signal_check(signalled));
         }
         if (signalled) throw py::error_already_set();  // KeyboardInterrupt, or what the handler raised
@@ -194,7 +196,7 @@ void bind_integrator(py::module_& m) {
         bool signalled = false;
         {
           py::gil_scoped_release release;
-          IntegratorWorkspace ws(*mo);
+          IntegratorWorkspace ws(*mo, set.method == Method::kRadauIIA ? set.stages : 0);
           rep = shooting_interval(*mo, ws, set, steps, t0, q0, v0, u0, u1, q_end, v_end,
                                   sensitivities ? &jac : nullptr, store_steps ? &traj : nullptr,
                                   signal_check(signalled));

@@ -14,8 +14,8 @@ StepStates::StepStates(const Model& model, int steps)
       vdot(Mat::Zero(model.nq(), steps + 1)),
       lambda(Mat::Zero(model.n_constraints(), steps + 1)) {}
 
-IntegratorWorkspace::IntegratorWorkspace(const Model& model)
-    : ga(model), sens(model), u(Vec::Zero(model.n_inputs())), u_rate(Vec::Zero(model.n_inputs())) {
+IntegratorWorkspace::IntegratorWorkspace(const Model& model, int radau_stages)
+    : ga(model), radau(model, radau_stages), sens(model), u(Vec::Zero(model.n_inputs())), u_rate(Vec::Zero(model.n_inputs())) {
   state.q = state.v = state.vdot = state.a = Vec::Zero(model.nq());
   state.lambda = Vec::Zero(model.n_constraints());
 }
@@ -50,7 +50,7 @@ std::size_t heap_bytes(const IntegratorWorkspace& ws) {
   const GeneralizedAlphaWorkspace& g = ws.ga;
   const Sensitivity& d = ws.sens;
   return heap_bytes(g.data) + sum(g.S, g.lu, g.rhs, g.sol, g.q_prev, g.v_prev, g.vdot_prev, g.a_prev, g.lambda_prev, g.zero_r, g.u_shifted) +
-         g.sparse.heap_bytes() + bytes(g.shifted) + bytes(ws.state) + sum(ws.u, ws.u_rate) +
+         g.sparse.heap_bytes() + ws.radau.heap_bytes() + bytes(g.shifted) + bytes(ws.state) + sum(ws.u, ws.u_rate) +
          sum(d.dq, d.dv, d.dvdot, d.da, d.hist, d.dvdot0, d.dv0, d.dvdot_start, d.rhs, d.sol, d.dBvdot_dq, d.qr,
              d.qr_work, d.N, d.NtK, d.NtM, d.NtC, d.NtA, d.Kz, d.lu_z, d.rhs_z, d.y);
 }
@@ -103,20 +103,36 @@ bool shift(const Model& model, IntegratorWorkspace& ws, const IntegrationSetting
   return false;
 }
 
-bool advance(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set, int n, bool tangent,
-             IntegrationReport& rep) {
-  const StepReport sr = step(model, ws.ga, set.scheme, set.h, ws.u, set.newton, ws.state, tangent);
+bool accepted(const StepReport& sr, const IntegratorWorkspace& ws, int n, IntegrationReport& rep) {
   rep.newton_iterations += sr.iterations;
   rep.max_step_iterations = std::max(rep.max_step_iterations, sr.iterations);
-  if (!sr.converged) {
-    rep.failed_step = n;
-    rep.residual = sr.residual;
-    rep.message = "Newton did not converge in step " + std::to_string(n) + " (t = " + std::to_string(ws.state.t) +
-                  "): residual " + sci(sr.residual) + " after " + std::to_string(sr.iterations) +
-                  " iterations";
-    return false;
-  }
-  return true;
+  if (sr.converged) return true;
+  rep.failed_step = n;
+  rep.residual = sr.residual;
+  rep.message = "Newton did not converge in step " + std::to_string(n) + " (t = " + std::to_string(ws.state.t) +
+                "): residual " + sci(sr.residual) + " after " + std::to_string(sr.iterations) + " iterations";
+  return false;
+}
+
+bool advance(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set, int n, bool tangent,
+             IntegrationReport& rep) {
+  return accepted(step(model, ws.ga, set.scheme, set.h, ws.u, set.newton, ws.state, tangent), ws, n, rep);
+}
+
+// A Radau IIA step with u linear from u_a at its start to u_b at its end.
+bool radau_advance(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set, int n,
+                   const Eigen::Ref<const Vec>& u_a, const Eigen::Ref<const Vec>& u_b, IntegrationReport& rep) {
+  RadauWorkspace& rw = ws.radau;
+  for (int i = 0; i < rw.scheme.stages; ++i) rw.U.col(i) = (1.0 - rw.scheme.c[i]) * u_a + rw.scheme.c[i] * u_b;
+  return accepted(radau_step(model, rw, set.h, set.newton, ws.state), ws, n, rep);
+}
+
+// Whether the workspace holds the Radau IIA stages the settings ask for.
+bool radau_ready(const IntegratorWorkspace& ws, const IntegrationSettings& set, IntegrationReport& rep) {
+  if (set.method != Method::kRadauIIA || ws.radau.scheme.stages == set.stages) return true;
+  rep.message = "the integrator workspace holds " + std::to_string(ws.radau.scheme.stages) +
+                " Radau IIA stages, the settings ask for " + std::to_string(set.stages);
+  return false;
 }
 
 IntegrationReport singular_sensitivity(IntegrationReport& rep, int n) {
@@ -133,6 +149,44 @@ IntegrationReport& interrupted(IntegrationReport& rep, int n) {
   return rep;
 }
 
+// The Radau IIA interval from the consistent start in ws.state: no shift of the start (a step reads
+// q_n, v_n only; v̇, λ at t0 are the predictor's and the stored state's), so the derivative starts from
+// the identity on (q0, v0).
+IntegrationReport radau_interval(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set,
+                                 int steps, const Eigen::Ref<const Vec>& u0, const Eigen::Ref<const Vec>& u1,
+                                 Eigen::Ref<Vec> q_end, Eigen::Ref<Vec> v_end, Mat* jac, StepStates* traj,
+                                 const std::function<bool()>& keep_going, IntegrationReport& rep) {
+  const Index r = model.nq();
+  RadauWorkspace& rw = ws.radau;
+  if (jac) {
+    ws.sens.dq.setZero();
+    ws.sens.dv.setZero();
+    ws.sens.dq.leftCols(r).setIdentity();
+    ws.sens.dv.middleCols(r, r).setIdentity();
+  }
+  store(ws.state, traj, 0);
+  for (int n = 1; n <= steps; ++n) {
+    if (keep_going && n % kCheckEvery == 0 && !keep_going()) return interrupted(rep, n);
+    const double wa = static_cast<double>(n - 1) / steps, wb = static_cast<double>(n) / steps;
+    ws.u = (1.0 - wa) * u0 + wa * u1;  // u at the step's ends; ws.u_rate is scratch here
+    ws.u_rate = (1.0 - wb) * u0 + wb * u1;
+    if (!radau_advance(model, ws, set, n, ws.u, ws.u_rate, rep)) return rep;
+    if (jac) {
+      for (int i = 0; i < rw.scheme.stages; ++i) rw.w1[i] = wa + rw.scheme.c[i] / steps;
+      if (!radau_step_sensitivity(model, rw, set.h, rw.w1, ws.sens)) return singular_sensitivity(rep, n);
+    }
+    store(ws.state, traj, n);
+  }
+  q_end = ws.state.q;
+  v_end = ws.state.v;
+  if (jac) {
+    jac->topRows(r) = ws.sens.dq;
+    jac->bottomRows(r) = ws.sens.dv;
+  }
+  rep.ok = true;
+  return rep;
+}
+
 }  // namespace
 
 IntegrationReport shooting_interval(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set,
@@ -146,8 +200,11 @@ IntegrationReport shooting_interval(const Model& model, IntegratorWorkspace& ws,
     rep.message = "a shooting interval needs steps >= 1";
     return rep;
   }
+  if (!radau_ready(ws, set, rep)) return rep;
   ws.u = u0;
   if (!begin(model, ws, t0, q0, v0, rep)) return rep;
+  if (set.method == Method::kRadauIIA) return radau_interval(model, ws, set, steps, u0, u1, q_end, v_end, jac, traj,
+                                                             keep_going, rep);
   if (jac && !start_sensitivity(model, ws.ga, ws.state, ws.sens)) return singular_sensitivity(rep, 0);
   const double length = steps * set.h;
   ws.u_rate = (u1 - u0) / length;
@@ -178,8 +235,19 @@ IntegrationReport simulate(const Model& model, IntegratorWorkspace& ws, const In
                            const Eigen::Ref<const Mat>& U, StepStates& traj,
                            const std::function<bool()>& keep_going) {
   IntegrationReport rep;
+  if (!radau_ready(ws, set, rep)) return rep;
   ws.u = U.col(0);
   if (!begin(model, ws, t0, q0, v0, rep)) return rep;
+  if (set.method == Method::kRadauIIA) {
+    store(ws.state, &traj, 0);
+    for (int n = 1; n < U.cols(); ++n) {
+      if (keep_going && n % kCheckEvery == 0 && !keep_going()) return interrupted(rep, n);
+      if (!radau_advance(model, ws, set, n, U.col(n - 1), U.col(n), rep)) return rep;
+      store(ws.state, &traj, n);
+    }
+    rep.ok = true;
+    return rep;
+  }
   if (U.cols() > 1) ws.u_rate = (U.col(1) - U.col(0)) / set.h;
   else ws.u_rate.setZero();
   if (!shift(model, ws, set, false, rep)) return rep;

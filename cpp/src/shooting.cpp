@@ -12,6 +12,10 @@
 
 namespace umdms {
 
+namespace {
+int radau_stages(const ShootingSettings& s) { return s.method == Method::kRadauIIA ? s.stages : 0; }
+}  // namespace
+
 void check_objective(const Model& model, const std::vector<ObjectiveTerm>& terms, int last) {
   const Index nx = 2 * model.nq() + model.n_inputs();
   const int n_beams = static_cast<int>(model.description().items<Beam>().size());
@@ -100,6 +104,8 @@ ShootingNLP::ShootingNLP(std::shared_ptr<const Model> model, const ShootingSetti
   if (set_.N < 1) throw std::invalid_argument("N must be >= 1");
   if (set_.M < 1) throw std::invalid_argument("M must be >= 1");
   if (set_.threads < 1) throw std::invalid_argument("threads must be >= 1");
+  if (set_.method == Method::kRadauIIA && (set_.stages < 1 || set_.stages > 3))
+    throw std::invalid_argument("stages must be 1, 2 or 3 (Radau IIA)");
   if (!std::isfinite(set_.t0) || !std::isfinite(set_.tf) || !(set_.tf > set_.t0))
     throw std::invalid_argument("t0 < tf must be finite");
   check_newton(set_.newton);
@@ -111,9 +117,11 @@ ShootingNLP::ShootingNLP(std::shared_ptr<const Model> model, const ShootingSetti
   integ_.h = h_;
   integ_.scheme = GeneralizedAlpha(set_.rho_inf);
   integ_.newton = set_.newton;
+  integ_.method = set_.method;
+  integ_.stages = set_.stages;
   n_c_ = 2 * m_ + (set_.N + 1) * ny_ + set_.N * 2 * r_;
   ws_.reserve(set_.N);
-  for (int k = 0; k < set_.N; ++k) ws_.emplace_back(*model_);
+  for (int k = 0; k < set_.N; ++k) ws_.emplace_back(*model_, radau_stages(set_));
   q_end_.assign(set_.N, Vec::Zero(r_));
   v_end_.assign(set_.N, Vec::Zero(r_));
   jac_.assign(set_.N, Mat::Zero(2 * r_, 2 * r_ + 2 * s_));
@@ -132,7 +140,7 @@ Index ShootingNLP::jacobian_nonzeros(const Model& model, int N) {
 std::size_t ShootingNLP::memory_bytes(const Model& model, const ShootingSettings& settings) {
   const std::size_t N = static_cast<std::size_t>(std::max(settings.N, 0));
   const std::size_t r = model.nq(), s = model.n_inputs(), d = sizeof(double);
-  const IntegratorWorkspace one(model);
+  const IntegratorWorkspace one(model, radau_stages(settings));
   const std::size_t per_interval = sizeof(IntegratorWorkspace) + heap_bytes(one) + 2 * r * d  // q_end, v_end
                                    + 2 * r * (2 * r + 2 * s) * d + sizeof(IntegrationReport)  // jac_, reports_
                                    + sizeof(StepStates) + step_states_bytes(model, settings.M);  // steps_

@@ -40,8 +40,8 @@ def refine(solve: Callable[[int, Any], Any], M: int, accuracy: float, max_M: int
            progress: bool, order: int = 2) -> Any:
     """``solve(M, warm_start)`` → Solution, repeated with finer M until its verify() tracking error plus
     the replay's own error is at most ``accuracy``, M reaches ``max_M``, a round gains far less than the
-    h^order law predicts, or MAX_ROUNDS rounds are done. ``order``: the integrator's (2 generalized-α, 3
-    extrapolated). Returns the last Solution with ``settings["accuracy"]``: the request, what was
+    h^order law predicts, or MAX_ROUNDS rounds are done. ``order``: the integrator's (``umdms.shooting.ORDERS``: 2
+    generalized-α, 3 extrapolated and Radau IIA). Returns the last Solution with ``settings["accuracy"]``: the request, what was
     reached (NaN where the last round failed), whether it was met, the last M (the base M of an
     extrapolated solve, whose settings["M"] is 2M), the order and each round's M, tracking error,
     replay error, solve and verify times (or its failure). A request not met makes the Solution a

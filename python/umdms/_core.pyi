@@ -209,16 +209,20 @@ class NewtonSettings:
     linear_algebra: str
 
 class IntegrationSettings:
-    """Generalized-alpha with constant step h from rho_inf."""
-    def __init__(self, *, h: float = ..., rho_inf: float = ..., newton: NewtonSettings = ...) -> None: ...
+    """Constant step h; method 'generalized-alpha' (from rho_inf) or 'radau-iia' (stages 1, 2 or 3)."""
+    def __init__(self, *, h: float = ..., rho_inf: float = ..., newton: NewtonSettings = ...,
+                 method: str = ..., stages: int = ...) -> None: ...
     h: float
     rho_inf: float
     newton: NewtonSettings
+    method: str
+    stages: int
 
 class ShootingSettings:
-    """Direct multiple shooting: N intervals of M generalized-alpha steps over [t0, tf]."""
+    """Direct multiple shooting: N intervals of M steps (method) over [t0, tf]."""
     def __init__(self, *, N: int = ..., M: int = ..., t0: float = ..., tf: float = ..., rho_inf: float = ...,
-                 newton: NewtonSettings = ..., threads: int = ..., dynamic_schedule: bool = ...) -> None: ...
+                 newton: NewtonSettings = ..., threads: int = ..., dynamic_schedule: bool = ...,
+                 method: str = ..., stages: int = ...) -> None: ...
     N: int
     M: int
     t0: float
@@ -227,6 +231,8 @@ class ShootingSettings:
     newton: NewtonSettings
     threads: int
     dynamic_schedule: bool
+    method: str
+    stages: int
 
 class TranscriptionSettings:
     """Direct transcription: K generalized-alpha steps over [t0, tf]."""

@@ -21,8 +21,9 @@ import numpy as np
 
 __all__ = ["ExtrapolatedNLP", "INTEGRATORS"]
 
-# solve_dms(integrator=...): "generalized-alpha" (the paper's), "extrapolated" (this module)
-INTEGRATORS = ("generalized-alpha", "extrapolated")
+# solve_dms(integrator=...): "generalized-alpha" (the paper's), "extrapolated" (this module), "radau-iia"
+# (the 3-stage Radau IIA steps of cpp/include/umdms/radau.hpp)
+INTEGRATORS = ("generalized-alpha", "extrapolated", "radau-iia")
 
 
 class ExtrapolatedNLP:

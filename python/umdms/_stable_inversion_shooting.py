@@ -117,6 +117,7 @@ def solve(problem: InverseDynamicsProblem, N: int, M: int, rho: float, tol: floa
     Y_nodes = problem.trajectory(t_nodes)
     def shooting_nlp(steps: int) -> Any:
         settings = _core.ShootingSettings(N=N, M=steps, t0=problem.t0, tf=problem.tf, rho_inf=rho, threads=threads,
+                                          method="radau-iia" if integrator == "radau-iia" else "generalized-alpha",
                                           newton=_core.NewtonSettings(tol=newton_tol, max_iter=newton_max_iter))
         return _core.ShootingNLP(model.core, settings, Y_nodes, [])
 

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from . import examples
+from ._extrapolation import INTEGRATORS
 from ._io import atomic_write, check_writable
 from .integrator import IntegrationError
 from .solution import _json_ready
@@ -90,7 +91,7 @@ def _solve(args: argparse.Namespace) -> int:
     problem = examples.flexible_cart_arms_problem() if flexible else examples.cart_three_arms_problem()
     # The arguments first (no folder for a call that fails anyway), then the folder, then the work:
     # a folder that cannot be created or written is found at once, not after the solve.
-    check_size(problem.model, args.N, args.M)
+    check_size(problem.model, args.N, args.M, integrator=args.integrator)
     check_solver_args(args.rho_inf, args.tol, args.max_iter, "rigid", None, args.line_search, args.nlp_solver)
     thread_count(args.threads)
     out = Path(args.out)
@@ -103,7 +104,8 @@ def _solve(args: argparse.Namespace) -> int:
         check_writable(path)
     sol = solve_dms(problem, N=args.N, M=args.M, rho_inf=args.rho_inf, threads=args.threads, tol=args.tol,
                     max_iter=args.max_iter, progress=not args.quiet, line_search=args.line_search,
-                    nlp_solver=args.nlp_solver, accuracy=args.accuracy, **(FLEXIBLE_SOLVE if flexible else {}))
+                    nlp_solver=args.nlp_solver, accuracy=args.accuracy, integrator=args.integrator,
+                    **(FLEXIBLE_SOLVE if flexible else {}))
     sol.save(out / "solution.npz")
     report, replay_failure = None, ""
     try:
@@ -205,7 +207,12 @@ def main(argv: list[str] | None = None) -> int:
     solve.add_argument("example", choices=EXAMPLES, help="the benchmark task: semicircle, t = 0 … 2 s")
     solve.add_argument("--N", type=int, default=80, help="shooting intervals (default 80)")
     solve.add_argument("--M", type=int, default=5,
-                       help="generalized-alpha steps per interval, h = (tf - t0)/(N M) (default 5)")
+                       help="integrator steps per interval, h = (tf - t0)/(N M) (default 5)")
+    solve.add_argument("--integrator", choices=INTEGRATORS, default="generalized-alpha",
+                       help="generalized-alpha: the paper's, second order (default); radau-iia: 3-stage Radau "
+                            "IIA, order 5 in positions and 3 in velocities, L-stable (--M 1 tracks the "
+                            "benchmarks 70-80x better than --M 5 of generalized-alpha); extrapolated: "
+                            "generalized-alpha with M and 2M steps combined, third order")
     solve.add_argument("--rho-inf", type=float, default=0.8, help="spectral radius at infinity (default 0.8)")
     solve.add_argument("--threads", type=int, default=None, help="threads for the intervals (default: all cores)")
     solve.add_argument("--tol", type=float, default=1e-6, help="NLP tolerance (default 1e-6)")

@@ -55,6 +55,19 @@ def _linear_algebra(x: Any) -> str:
     return x
 
 
+# The step schemes of simulate and interval_map: the paper's, and Radau IIA (cpp/include/umdms/radau.hpp)
+METHODS = ("generalized-alpha", "radau-iia")
+
+
+def _method(method: Any, stages: Any) -> tuple[str, int]:
+    if not isinstance(method, str) or method not in METHODS:
+        raise ValueError(f"method must be one of {list(METHODS)}, got {method!r}")
+    stages = positive_int(stages, "stages")
+    if stages > 3:
+        raise ValueError(f"stages must be 1, 2 or 3 (Radau IIA), got {stages}")
+    return method, stages
+
+
 def _positive(x: Any, name: str) -> float:
     x = finite_number(x, name)
     if x <= 0.0:
@@ -246,20 +259,24 @@ def project_state(model: Model, q: Any, v: Any, *, tol: float = 1e-12, max_iter:
 
 def simulate(model: Model, q0: Any, v0: Any, t0: float, tf: float, h: float, inputs: Inputs = None, *,
              rho_inf: float = 0.8, tol: float = 1e-10, max_iter: int = 25, project: bool = False,
-             consistency_tol: float = 1e-8, linear_algebra: str = "auto") -> SimulationResult:
+             consistency_tol: float = 1e-8, linear_algebra: str = "auto", method: str = "generalized-alpha",
+             stages: int = 3) -> SimulationResult:
     """Integrate M q̈ + g + Bᵀλ − A u = 0, Φ = 0 from (t0, q0, v0) to tf with the constant step h.
 
     inputs: ``None`` (no inputs), a callable ``u(t) -> (s,)`` sampled at the step times, an array
     (n+1, s) of values at the step times, or ``(t_nodes, u_nodes)`` interpolated piecewise linearly.
     (q0, v0) must satisfy Φ = 0 and B v = 0 within ``consistency_tol`` unless ``project=True``.
     ``tol`` and ``max_iter`` set the Newton iteration of each step, ``linear_algebra`` its LU ("auto",
-    "dense" or "sparse"); non-convergence raises :class:`IntegrationError` naming the step.
+    "dense" or "sparse"); non-convergence raises :class:`IntegrationError` naming the step. ``method``:
+    "generalized-alpha" (ρ∞ = ``rho_inf``) or "radau-iia" (``stages`` 1, 2 or 3; u linear between the
+    step times at the stage times).
     """
     t0, tf, h = finite_number(t0, "t0"), finite_number(tf, "tf"), _positive(h, "h")
     check_model(model)
     q0, v0 = as_vector(q0, model.nq, "q0"), as_vector(v0, model.nq, "v0")
     rho, tol, max_iter = _rho(rho_inf), _positive(tol, "tol"), newton_iterations(max_iter, "max_iter")
     linear_algebra = _linear_algebra(linear_algebra)
+    method, stages = _method(method, stages)
     n = _steps(t0, tf, h)
     _check_trajectory_memory(model, n, "h")
     if project:
@@ -269,7 +286,7 @@ def simulate(model: Model, q0: Any, v0: Any, t0: float, tf: float, h: float, inp
     t = t0 + h * np.arange(n + 1)
     U = _sample_inputs(model, inputs, t)
     newton = _core.NewtonSettings(tol=tol, max_iter=max_iter, linear_algebra=linear_algebra)
-    settings = _core.IntegrationSettings(h=h, rho_inf=rho, newton=newton)
+    settings = _core.IntegrationSettings(h=h, rho_inf=rho, newton=newton, method=method, stages=stages)
     traj, rep = _core.simulate(model.core, q0, v0, t0, U, settings)
     if not rep["ok"]:
         k = rep["failed_step"]
@@ -295,12 +312,14 @@ class IntervalMap:
 
 def interval_map(model: Model, q0: Any, v0: Any, u0: Any, u1: Any, t0: float, h: float, M: int, *,
                  rho_inf: float = 0.8, tol: float = 1e-10, max_iter: int = 25, sensitivities: bool = True,
-                 store_steps: bool = False, linear_algebra: str = "auto") -> IntervalMap:
+                 store_steps: bool = False, linear_algebra: str = "auto", method: str = "generalized-alpha",
+                 stages: int = 3) -> IntervalMap:
     """The shooting-interval map (paper eqs. 5–6): M steps of h from (q0, v0) with u linear from u0 to u1.
 
     The derivative is that of the discrete scheme (direct differentiation), exact to the Newton
     tolerance. (q0, v0) need not be consistent: the NLP moves them freely. ``linear_algebra``: the LU of
-    each step and of its derivative ("auto", "dense" or "sparse", see :func:`simulate`). A signal's Python handler
+    each step and of its derivative ("auto", "dense" or "sparse", see :func:`simulate`; Radau IIA's are dense),
+    ``method`` and ``stages`` as there. A signal's Python handler
     runs within kCheckEvery steps (cpp/include/umdms/integrator.hpp), as in :func:`simulate`:
     Ctrl-C raises KeyboardInterrupt in a long interval too.
     """
@@ -313,7 +332,7 @@ def interval_map(model: Model, q0: Any, v0: Any, u0: Any, u1: Any, t0: float, h:
     check_constraint_rank(model, as_vector(q0, r, "q0"))
     settings = _core.IntegrationSettings(h=_positive(h, "h"), rho_inf=_rho(rho_inf), newton=_core.NewtonSettings(
         tol=_positive(tol, "tol"), max_iter=newton_iterations(max_iter, "max_iter"),
-        linear_algebra=_linear_algebra(linear_algebra)))
+        linear_algebra=_linear_algebra(linear_algebra)), **dict(zip(("method", "stages"), _method(method, stages))))
     out = _core.shooting_interval(model.core, as_vector(q0, r, "q0"), as_vector(v0, r, "v0"),
                                   as_vector(u0, s, "u0"), as_vector(u1, s, "u1"), finite_number(t0, "t0"), M,
                                   settings, sensitivities, store_steps)

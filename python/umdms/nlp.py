@@ -201,13 +201,15 @@ def _solver_memory(groups: int, group: tuple[int, int], nnz: int) -> int:
     return _core.EqualityKKT.factor_bytes(groups, *group) + 4 * 8 * nnz
 
 
-def shooting_memory(model: Any, N: int, M: int) -> int:
+def shooting_memory(model: Any, N: int, M: int, integrator: str = "generalized-alpha") -> int:
     """Bytes a DMS solve of N intervals of M steps needs: what the core's NLP allocates
     (``ShootingNLP.memory_bytes``: workspaces, interval Jacobians, stored steps, structure) and the
     dense replay (``step_states_bytes`` of N·M steps), the NLP solver's share (:func:`_solver_memory`,
-    a row group per node), and the solution's dense arrays per step (t, q, v, a, λ, u, y)."""
+    a row group per node), and the solution's dense arrays per step (t, q, v, a, λ, u, y). ``integrator``:
+    solve_dms's (Radau IIA's workspaces hold its stage system)."""
     r, m, s, ny = model.nq, model.n_constraints, model.n_inputs, model.n_outputs
-    core = (_core.ShootingNLP.memory_bytes(model.core, _core.ShootingSettings(N=N, M=M))
+    method = "radau-iia" if integrator == "radau-iia" else "generalized-alpha"
+    core = (_core.ShootingNLP.memory_bytes(model.core, _core.ShootingSettings(N=N, M=M, method=method))
             + _core.step_states_bytes(model.core, N * M))
     small = _core.ShootingNLP(model.core, _core.ShootingSettings(N=4, M=1), np.zeros((5, ny)), [])
     solver = _solver_memory(N + 1, _kkt_group(small), _core.ShootingNLP.jacobian_nonzeros(model.core, N))
@@ -225,10 +227,12 @@ def transcription_memory(model: Any, K: int) -> int:
     return core + _solver_memory(K + 1, _kkt_group(small), nnz) + 8 * (K + 1) * (1 + width + ny)
 
 
-def check_size(model: Any, N: Any, M: Any, method: str = "DMS", width: Optional[int] = None) -> tuple[int, int]:
+def check_size(model: Any, N: Any, M: Any, method: str = "DMS", width: Optional[int] = None,
+               integrator: str = "generalized-alpha") -> tuple[int, int]:
     """N and M checked: integers >= 1 whose NLP fits the core's and Ipopt's int indices and this
     machine's memory (ValueError before anything is allocated). ``width``: variables per step of a DT
-    NLP (N steps; its Jacobian counted by the core's TranscriptionNLP), None for DMS's N intervals."""
+    NLP (N steps; its Jacobian counted by the core's TranscriptionNLP), None for DMS's N intervals of
+    ``integrator`` steps."""
     N, M = positive_int(N, "N"), positive_int(M, "M")
     if width is None:
         nx, nnz = 2 * model.nq + model.n_inputs, _core.ShootingNLP.jacobian_nonzeros(model.core, N)
@@ -237,7 +241,7 @@ def check_size(model: Any, N: Any, M: Any, method: str = "DMS", width: Optional[
     if (N + 1) * nx > INT32_MAX or N * M > INT32_MAX or nnz > INT32_MAX:
         raise ValueError(f"N = {N}, M = {M}: the NLP's {(N + 1) * nx} variables, {nnz} Jacobian entries and "
                          f"{N * M} steps must stay below 2^31 (the indices of the core and of Ipopt are C ints)")
-    need = shooting_memory(model, N, M) if width is None else transcription_memory(model, N)
+    need = shooting_memory(model, N, M, integrator) if width is None else transcription_memory(model, N)
     have = memory_limit()
     if have and need > have:
         raise ValueError(f"N = {N}, M = {M}: the {method} NLP needs about {need / 1e9:.3g} GB of memory, more than "

@@ -14,6 +14,10 @@ from .integrator import check_constraint_rank, check_equilibrium_path
 from .nlp import (DEFAULT_IPOPT_OPTIONS, HESSIANS, NLP_SOLVERS, check_size, check_solver_args,  # noqa: F401
                   nlp_solution, resolve_hessian, resolve_nlp_solver, run_nlp, shooting_memory)
 from ._extrapolation import INTEGRATORS, ExtrapolatedNLP
+
+# The order that solve_dms(accuracy=...) assumes of each integrator's tracking error: Radau IIA's is that
+# of its velocities (3), the lower of the two orders its interval map propagates (positions: 5).
+ORDERS = {"generalized-alpha": 2, "extrapolated": 3, "radau-iia": 3}
 from .problem import InverseDynamicsProblem
 from .solution import Solution
 
@@ -138,10 +142,13 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     (the flexible benchmark: n = 2 and 16 elements do not converge, n = 8 needs tol 1e-4 and 29
     iterations; Gauss–Newton: 4 to 9 iterations at tol 1e-6, docs/flexible.md §2). Ipopt, also as the
     fallback of a failed SQP, uses L-BFGS.
-    ``integrator``: "generalized-alpha" (the paper's, second order) or "extrapolated": each interval
-    also with 2M steps of h/2 and the NLP on (4 F_{h/2} − F_h)/3, third order, exact Jacobian, three
-    times the integration (``umdms._extrapolation``; the dense arrays are the 2M-step integration and
-    ``settings["M"]`` says 2M).
+    ``integrator``: "generalized-alpha" (the paper's, second order); "radau-iia": M steps of the 3-stage
+    Radau IIA collocation (cpp/include/umdms/radau.hpp: order 5 in the positions, 3 in the velocities,
+    L-stable, so stiff beam modes are damped within a step; one step per interval tracks the benchmarks
+    70–80× better than five generalized-α steps at about the same time, docs/validation.md §2.4; ρ∞
+    does not apply); or "extrapolated": each interval also with 2M steps of h/2 and the NLP on
+    (4 F_{h/2} − F_h)/3, third order, exact Jacobian, three times the integration
+    (``umdms._extrapolation``; the dense arrays are the 2M-step integration and ``settings["M"]`` says 2M).
     ``accuracy``: a true tracking error to reach, in output units (max over time of ‖y − y_d‖₂ of the
     inputs replayed open loop, :meth:`Solution.verify`). The solve is repeated with more steps per
     interval, each from the last one's nodes, until the replay meets it or M reaches ``max_M``
@@ -154,7 +161,9 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     """
     if not isinstance(problem, InverseDynamicsProblem):
         raise TypeError("problem must be a umdms.InverseDynamicsProblem")
-    N, M = check_size(problem.model, N, M)
+    if not isinstance(integrator, str) or integrator not in INTEGRATORS:
+        raise ValueError(f"integrator must be one of {list(INTEGRATORS)}, got {integrator!r}")
+    N, M = check_size(problem.model, N, M, integrator=integrator)
     rho, tol, max_iter, options = check_solver_args(rho_inf, tol, max_iter, initial_guess, ipopt_options,
                                                     line_search, nlp_solver)
     nlp_solver = resolve_nlp_solver(nlp_solver, line_search, options)
@@ -167,8 +176,6 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     progress = flag(progress, "progress")
     if warm_start is not None:
         check_warm_start(warm_start, problem)
-    if not isinstance(integrator, str) or integrator not in INTEGRATORS:
-        raise ValueError(f"integrator must be one of {list(INTEGRATORS)}, got {integrator!r}")
     extrapolated = integrator == "extrapolated"
     if extrapolated:
         check_size(problem.model, N, 2 * M)
@@ -180,7 +187,7 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
                                        ipopt_options=ipopt_options, newton_tol=newton_tol,
                                        newton_max_iter=newton_max_iter, line_search=line_search,
                                        nlp_solver=nlp_solver, hessian=hessian, integrator=integrator),
-            M, accuracy, max_M, warm_start, progress, order=3 if extrapolated else 2)
+            M, accuracy, max_M, warm_start, progress, order=ORDERS[integrator])
 
     t_total = time.perf_counter()
     model = problem.model
@@ -202,12 +209,14 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
 
     def shooting_nlp(steps: int) -> Any:
         settings = _core.ShootingSettings(N=N, M=steps, t0=problem.t0, tf=problem.tf, rho_inf=rho, threads=threads,
+                                          method="radau-iia" if integrator == "radau-iia" else "generalized-alpha",
                                           newton=_core.NewtonSettings(tol=newton_tol, max_iter=newton_max_iter))
         return _core.ShootingNLP(model.core, settings, Y_nodes, terms)
 
     nlp = ExtrapolatedNLP(shooting_nlp(M), shooting_nlp(2 * M)) if extrapolated else shooting_nlp(M)
+    scheme = "Radau IIA (3 stages)" if integrator == "radau-iia" else f"rho_inf = {rho}"
     banner = (f"umdms DMS: N = {N}, M = {M}{f' and {2 * M} (extrapolated)' if extrapolated else ''}, "
-              f"h = {nlp.step:.4g} s, rho_inf = {rho}, threads = {threads}, "
+              f"h = {nlp.step:.4g} s, {scheme}, threads = {threads}, "
               f"{nlp.n_variables} variables, {nlp.n_constraints} constraints, core {_core.build}")
     run = run_nlp(nlp, x0, N + 1, nx, problem.internal, r, tol, max_iter, options, progress, banner,
                   line_search, "umdms DMS", nlp_solver, threads,

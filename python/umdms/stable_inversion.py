@@ -101,9 +101,9 @@ def solve_stable_inversion(problem: InverseDynamicsProblem, N: int = 240, rho_in
     if not isinstance(integrator, str) or integrator not in INTEGRATORS:
         raise ValueError(f"integrator must be one of {list(INTEGRATORS)}, got {integrator!r}")
     if integrator != "generalized-alpha" and discretization != "shooting":
-        raise ValueError("integrator='extrapolated' needs discretization='shooting'")
+        raise ValueError(f"integrator={integrator!r} needs discretization='shooting'")
     if discretization == "shooting":
-        N, M = check_size(problem.model, N, M)
+        N, M = check_size(problem.model, N, M, integrator=integrator)
         if integrator == "extrapolated":
             check_size(problem.model, N, 2 * M)
         rho, tol, max_iter, _ = check_solver_args(rho_inf, 1e-8 if tol is None else tol, max_iter, "rigid", None)

@@ -1,6 +1,6 @@
 // Time integration over a horizon: the shooting-interval map with its exact derivative, and a
 // plain simulation with inputs sampled at the step times. Both drive start()/step() of
-// generalized_alpha.hpp and never allocate after the workspace is built.
+// generalized_alpha.hpp or radau_step() of radau.hpp and never allocate after the workspace is built.
 #pragma once
 
 #include <cstddef>
@@ -8,14 +8,20 @@
 #include <string>
 
 #include "umdms/generalized_alpha.hpp"
+#include "umdms/radau.hpp"
 #include "umdms/sensitivity.hpp"
 
 namespace umdms {
 
+// The scheme of an integration: the paper's generalized-α (second order), or Radau IIA (radau.hpp).
+enum class Method { kGeneralizedAlpha, kRadauIIA };
+
 struct IntegrationSettings {
   double h = 1e-3;                   // constant step
-  GeneralizedAlpha scheme{0.8};      // from ρ∞
+  GeneralizedAlpha scheme{0.8};      // from ρ∞ (generalized-α)
   NewtonSettings newton;
+  Method method = Method::kGeneralizedAlpha;
+  int stages = 3;                    // Radau IIA's, 1 … 3; the workspace must be built with as many
 };
 
 struct IntegrationReport {
@@ -36,8 +42,10 @@ struct StepStates {
 
 // Per-caller workspace of an integration (one per thread, one per shooting interval).
 struct IntegratorWorkspace {
-  explicit IntegratorWorkspace(const Model& model);
+  // radau_stages: those of the Radau IIA integrations it will run (0: generalized-α only)
+  explicit IntegratorWorkspace(const Model& model, int radau_stages = 0);
   GeneralizedAlphaWorkspace ga;
+  RadauWorkspace radau;
   StepState state;
   Sensitivity sens;
   Vec u, u_rate;                     // s, s

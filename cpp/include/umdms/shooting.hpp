@@ -1,6 +1,6 @@
 // Direct multiple shooting NLP (paper sections 3 and 6, docs/theory.md §4).
 //
-// N intervals of M generalized-α steps, h = (tf − t0)/(N M). Variables x = (x⁰, …, x^N) with
+// N intervals of M steps (generalized-α, or Radau IIA: ShootingSettings::method), h = (tf − t0)/(N M). Variables x = (x⁰, …, x^N) with
 // xᵏ = (q0ᵏ, v0ᵏ, uᵏ), n = (N + 1)(2r + s). Constraints in the order of eq. (15):
 //
 //     c_kin  = (Φ(q0⁰), B(q0⁰) v0⁰)                                     2m rows      (13)
@@ -69,6 +69,8 @@ struct ShootingSettings {
   NewtonSettings newton;
   int threads = 1;
   bool dynamic_schedule = true;  // OpenMP schedule of the interval loop
+  Method method = Method::kGeneralizedAlpha;  // the steps' scheme (integrator.hpp); rho_inf is generalized-α's
+  int stages = 3;                             // Radau IIA's
 };
 
 struct ShootingReport {
