@@ -17,6 +17,9 @@ The CasADi side (``casadi`` from the ``bench`` extra) is set up as well as CasAD
 - the same rigid-motion initial guess as umdms.
 Setup (building the expression graphs and nlpsol) is not timed; the time is the nlpsol call.
 
+umdms runs twice per N: generalized-α with M steps per interval, and Radau IIA with --radau-M (one
+3-stage step per interval by default: about as accurate as RK4 with M steps).
+
 Equal accuracy: at the same h, RK4 (fourth order) is more accurate than generalized-α (second
 order). Two more rows per N compare at equal accuracy both ways: umdms with 2, 3, 4, 6, 8, 12 or 16
 times M, the first that is as accurate as the most accurate CasADi solution (the fastest CasADi time
@@ -29,7 +32,7 @@ output error is max |y − y_d| over [t0, tf] of that simulation. Before that, t
 relative model and umdms's absolute-coordinate model agree (same motion from the same state and
 inputs).
 
-    python bench/compare_casadi.py [--N 40 80 160 320 640 1280] [--M 5] [--threads 2] [--repeats 3]
+    python bench/compare_casadi.py [--N 40 80 160 320 640 1280] [--M 5] [--radau-M 1] [--threads 2] [--repeats 3]
         [--variants rk4-lbfgs rk4-lbfgs-map rk4-exact-map collocation-lbfgs-map rk4-lbfgs-jit rk4-lbfgs-map-jit]
         [--json out.json]
 """
@@ -171,9 +174,10 @@ def check_models(f, model):
     return out
 
 
-def time_umdms(problem, f, yfun, N, M, threads, repeats):
+def time_umdms(problem, f, yfun, N, M, threads, repeats, integrator="generalized-alpha"):
     """(first solution, median solve time, dense error) of `repeats` umdms solves."""
-    runs = [umdms.solve_dms(problem, N=N, M=M, threads=threads, progress=False) for _ in range(repeats)]
+    runs = [umdms.solve_dms(problem, N=N, M=M, threads=threads, progress=False, integrator=integrator)
+            for _ in range(repeats)]
     sol = runs[0]
     x0_rel = np.concatenate([cart_three_arms_relative(sol.q_nodes[0]), cart_three_arms_relative(sol.v_nodes[0])])
     err = reference_error(f, yfun, problem, sol.t_nodes, x0_rel, sol.u_nodes)
@@ -224,6 +228,8 @@ def main() -> None:
                     help="skip a CasADi variant at larger N once one of its solves took longer than this")
     ap.add_argument("--equal-accuracy-max-N", type=int, default=320,
                     help="run the equal-accuracy umdms rows (up to 16 × M) only up to this N")
+    ap.add_argument("--radau-M", type=int, default=1,
+                    help="also umdms with Radau IIA at this many steps per interval (0: not)")
     ap.add_argument("--json")
     args = ap.parse_args()
     _import_casadi()
@@ -245,6 +251,12 @@ def main() -> None:
               f"{'ok' if sol.success else 'FAILED':8s} {err:13.2e} {'':>15s}", flush=True)
         rows.append({"N": N, "method": "umdms", "seconds": t_umdms, "iterations": sol.iterations,
                      "success": bool(sol.success), "dense_error": err})
+        if args.radau_M:
+            sol_r, t_r, err_r = time_umdms(problem, f, yfun, N, args.radau_M, args.threads, args.repeats, "radau-iia")
+            print(f"{N:5d} {f'umdms Radau IIA, M = {args.radau_M}':24s} {t_r:10.3f} {sol_r.iterations:5d} "
+                  f"{'ok' if sol_r.success else 'FAILED':8s} {err_r:13.2e} {'':>15s}", flush=True)
+            rows.append({"N": N, "method": f"umdms radau-iia M={args.radau_M}", "seconds": t_r,
+                         "iterations": sol_r.iterations, "success": bool(sol_r.success), "dense_error": err_r})
         for variant in args.variants:
             if variant in slow:
                 print(f"{N:5d} {'casadi ' + variant:24s} {'skipped (slower than --max-casadi-seconds)':>40s}")
@@ -262,7 +274,7 @@ def main() -> None:
                 slow.add(variant)
         # Equal accuracy: RK4 is fourth order, generalized-α second order, so at the same h CasADi's
         # solution is the more accurate one. umdms with more steps per interval until it is as accurate.
-        casadi_rows = [r for r in rows if r["N"] == N and r["method"] != "umdms" and r["success"]]
+        casadi_rows = [r for r in rows if r["N"] == N and r["method"].startswith("casadi") and r["success"]]
         if casadi_rows and N <= args.equal_accuracy_max_N:
             target = min(r["dense_error"] for r in casadi_rows)
             fastest = min(r["seconds"] for r in casadi_rows)

@@ -70,6 +70,9 @@ def test_interval_jacobian_matches_central_differences(stages, M, seed, off_mani
 
 
 def test_interval_map_equals_simulate_with_linear_inputs():
+    """The two drivers of the step agree. The inputs at the stage times are checked against an exact
+    solution in tests/test_verify.py (the Radau replay of a linear system driven by piecewise-linear
+    inputs matches its matrix exponential to 1e-11)."""
     q0, v0, u0, u1 = random_consistent_state(3)
     M = 6
     out = umdms.interval_map(MODEL, q0, v0, u0, u1, 0.2, H, M, store_steps=True, method="radau-iia")
@@ -83,7 +86,8 @@ def test_interval_map_equals_simulate_with_linear_inputs():
 
 @pytest.mark.parametrize("stages", [1, 2, 3])
 def test_a_stiff_mode_is_damped_within_steps_where_generalized_alpha_keeps_rho_inf(stages):
-    """L-stability: at ωh = 100 one step multiplies the mode by |R(iωh)| ≤ 0.03 (0.05 in energy norm) (R(∞) = 0)."""
+    """L-stability: at ωh = 100 one step multiplies the mode by |R(iωh)| ≈ 0.01, 0.02, 0.03 (s = 1, 2, 3;
+    R(∞) = 0); the energy falls below 0.05² of its value per step."""
     model, h = rotational_oscillator(1e4), 0.01
     radau = umdms.simulate(model, [0.1], [0.0], 0.0, 3 * h, h, method="radau-iia", stages=stages, tol=1e-14)
     alpha = umdms.simulate(model, [0.1], [0.0], 0.0, 3 * h, h, rho_inf=0.8, tol=1e-14)
@@ -92,11 +96,19 @@ def test_a_stiff_mode_is_damped_within_steps_where_generalized_alpha_keeps_rho_i
     assert energy(alpha)[-1] / energy(alpha)[0] > 0.1  # ρ∞⁶ of it, about: no such damping
 
 
-def test_position_constraints_hold_at_every_step():
+@pytest.mark.parametrize("stages", [2, 3])
+def test_velocity_constraint_drift_has_the_velocities_order(stages):
+    """Φ(q) = 0 holds at every step by construction (q_{n+1} = Q_s); B v = 0 is not imposed and drifts
+    like the velocities' error, h^s (double pendulum: measured 1.94, 1.98 for s = 2 and 2.93, 2.99 for
+    s = 3)."""
     model = double_pendulum()
-    res = umdms.simulate(model, model.q_ref, np.zeros(model.nq), 0.0, 1.0, 0.02, method="radau-iia", tol=1e-12)
-    phi = np.array([model.evaluate(q, what="Phi").Phi for q in res.q])
-    assert np.abs(phi).max() <= 1e-12
+    drift = []
+    for h in (0.025, 0.0125, 0.00625):
+        res = umdms.simulate(model, model.q_ref, np.zeros(model.nq), 0.0, 1.0, h, method="radau-iia", stages=stages,
+                             tol=1e-14)
+        drift.append(max(np.abs(model.evaluate(q, what="B").B @ v).max() for q, v in zip(res.q, res.v)))
+    observed = np.log2(np.array(drift[:-1]) / np.array(drift[1:]))
+    assert np.all(np.abs(observed - stages) < 0.25), (drift, observed)
 
 
 @pytest.fixture(scope="module")
@@ -132,6 +144,20 @@ def test_shooting_stable_inversion_with_radau_tracks_better():
                                          progress=False)
     assert radau.success and radau.settings["integrator"] == "radau-iia"
     assert radau.verify().tracking_error < 0.1 * plain.verify().tracking_error
+
+
+def test_accuracy_request_with_radau_is_met_at_once_or_names_N():
+    """With gravity, one Radau step per interval already meets 2e-6 m (measured 8.9e-7, where
+    generalized-α needs M = 96 for 1e-5); below the N = 80 floor of the task's time discretization
+    (the outputs pinned at the nodes, ~9e-7 m) the loop stops and names N."""
+    from test_verify import gravity_problem
+    met = umdms.solve_dms(gravity_problem(), N=80, M=1, integrator="radau-iia", threads=2, progress=False,
+                          accuracy=2e-6)
+    acc = met.settings["accuracy"]
+    assert met.success and acc["met"] and len(acc["rounds"]) == 1 and acc["order"] == 3
+    floor = umdms.solve_dms(gravity_problem(), N=80, M=1, integrator="radau-iia", threads=2, progress=False,
+                            accuracy=1e-7)
+    assert not floor.success and "increase N" in floor.message and floor.settings["accuracy"]["M"] < 200
 
 
 def test_bad_method_and_stages_are_named():

@@ -54,7 +54,11 @@ struct Stepper {
   IntegrationSettings set;
   GeneralizedAlphaWorkspace ws;
   Stepper(std::shared_ptr<Model> m, const IntegrationSettings& settings)
-      : model(std::move(m)), set(checked(settings)), ws(*model) {}
+      : model(std::move(m)), set(checked(settings)), ws(*model) {
+    if (set.method != Method::kGeneralizedAlpha)
+      throw std::invalid_argument("settings.method: a Stepper takes generalized-alpha steps only (simulate and "
+                                  "shooting_interval run Radau IIA)");
+  }
 };
 
 }  // namespace

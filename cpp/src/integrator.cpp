@@ -103,20 +103,22 @@ bool shift(const Model& model, IntegratorWorkspace& ws, const IntegrationSetting
   return false;
 }
 
-bool accepted(const StepReport& sr, const IntegratorWorkspace& ws, int n, IntegrationReport& rep) {
+// t_end: the time the failed step was to reach
+bool accepted(const StepReport& sr, double t_end, int n, IntegrationReport& rep) {
   rep.newton_iterations += sr.iterations;
   rep.max_step_iterations = std::max(rep.max_step_iterations, sr.iterations);
   if (sr.converged) return true;
   rep.failed_step = n;
   rep.residual = sr.residual;
-  rep.message = "Newton did not converge in step " + std::to_string(n) + " (t = " + std::to_string(ws.state.t) +
+  rep.message = "Newton did not converge in step " + std::to_string(n) + " (t = " + std::to_string(t_end) +
                 "): residual " + sci(sr.residual) + " after " + std::to_string(sr.iterations) + " iterations";
   return false;
 }
 
 bool advance(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set, int n, bool tangent,
              IntegrationReport& rep) {
-  return accepted(step(model, ws.ga, set.scheme, set.h, ws.u, set.newton, ws.state, tangent), ws, n, rep);
+  const StepReport sr = step(model, ws.ga, set.scheme, set.h, ws.u, set.newton, ws.state, tangent);
+  return accepted(sr, ws.state.t, n, rep);  // step() has advanced the time, converged or not
 }
 
 // A Radau IIA step with u linear from u_a at its start to u_b at its end.
@@ -124,12 +126,18 @@ bool radau_advance(const Model& model, IntegratorWorkspace& ws, const Integratio
                    const Eigen::Ref<const Vec>& u_a, const Eigen::Ref<const Vec>& u_b, IntegrationReport& rep) {
   RadauWorkspace& rw = ws.radau;
   for (int i = 0; i < rw.scheme.stages; ++i) rw.U.col(i) = (1.0 - rw.scheme.c[i]) * u_a + rw.scheme.c[i] * u_b;
-  return accepted(radau_step(model, rw, set.h, set.newton, ws.state), ws, n, rep);
+  const double t_end = ws.state.t + set.h;  // radau_step advances the state only where it converges
+  return accepted(radau_step(model, rw, set.h, set.newton, ws.state), t_end, n, rep);
 }
 
 // Whether the workspace holds the Radau IIA stages the settings ask for.
 bool radau_ready(const IntegratorWorkspace& ws, const IntegrationSettings& set, IntegrationReport& rep) {
-  if (set.method != Method::kRadauIIA || ws.radau.scheme.stages == set.stages) return true;
+  if (set.method != Method::kRadauIIA) return true;
+  if (set.stages < 1 || set.stages > 3) {
+    rep.message = "Radau IIA stages must be 1, 2 or 3, not " + std::to_string(set.stages);
+    return false;
+  }
+  if (ws.radau.scheme.stages == set.stages) return true;
   rep.message = "the integrator workspace holds " + std::to_string(ws.radau.scheme.stages) +
                 " Radau IIA stages, the settings ask for " + std::to_string(set.stages);
   return false;

@@ -44,16 +44,16 @@ RadauWorkspace::RadauWorkspace(const Model& model, int s) {
   lambda0 = Vec::Zero(m);
   S = Mat::Zero(n, n);
   lu = Eigen::PartialPivLU<Mat>(n);
-  rhs = sol = dz = Vec::Zero(n);
-  rhs_p = Mat::Zero(n, 2 * r + 2 * nu);
+  rhs = dz = Vec::Zero(n);
+  rhs_p = sol_p = Mat::Zero(n, 2 * r + 2 * nu);
 }
 
 std::size_t RadauWorkspace::heap_bytes() const {
-  std::size_t b = 0;
+  std::size_t b = data.capacity() * sizeof(ModelData);
   for (const ModelData& d : data) b += umdms::heap_bytes(d);
   const std::size_t doubles = scheme.A.size() * 3 + scheme.c.size() * 3 + Q.size() + V.size() + W.size() + L.size() + U.size() + w1.size() + q0.size() + v0.size() +
                               vdot0.size() + lambda0.size() + S.size() + lu.matrixLU().size() + rhs.size() +
-                              sol.size() + dz.size() + rhs_p.size();
+                              dz.size() + rhs_p.size() + sol_p.size();
   return b + doubles * sizeof(double) + 2 * static_cast<std::size_t>(lu.permutationP().size()) * sizeof(int);
 }
 
@@ -68,8 +68,13 @@ double stage_residual(const Model& model, RadauWorkspace& ws, const RadauIIA& p,
   const Index r = model.nq(), m = model.n_constraints(), b = r + m;
   const int s = p.stages;
   const double h2 = h * h;
-  ws.V = ((ws.Q.colwise() - ws.q0) * p.A_inv.transpose()) / h;
-  ws.W = ((ws.V.colwise() - ws.v0) * p.A_inv.transpose()) / h;
+  // V = (Q − q_n 1ᵀ) A⁻ᵀ / h = (Q A⁻ᵀ − q_n eᵀ) / h, and W alike: written without temporaries
+  ws.V.noalias() = ws.Q * p.A_inv.transpose();
+  ws.V.noalias() -= ws.q0 * p.e.transpose();
+  ws.V /= h;
+  ws.W.noalias() = ws.V * p.A_inv.transpose();
+  ws.W.noalias() -= ws.v0 * p.e.transpose();
+  ws.W /= h;
   double scale = 1e-300;
   for (int i = 0; i < s; ++i) {
     ModelData& d = ws.data[i];
@@ -110,17 +115,18 @@ void assemble(const Model& model, RadauWorkspace& ws, const RadauIIA& p, double 
   }
 }
 
-// Newton from the stage values in ws.Q, ws.L; adds its iterations to rep. Steps are halved (up to 10
+// Newton from the stage values in ws.Q, ws.L, whose stage_residual is `residual` when that is finite (ws
+// holds its evaluation) and is computed here otherwise; adds its iterations to rep. Steps are halved (up to 10
 // times each) while they raise the residual, as generalized-α's (generalized_alpha.cpp says why).
 void newton(const Model& model, RadauWorkspace& ws, const RadauIIA& p, double h, double t,
-            const NewtonSettings& opt, StepReport& rep) {
+            const NewtonSettings& opt, double residual, StepReport& rep) {
   const Index r = model.nq(), m = model.n_constraints(), b = r + m;
   const int s = p.stages;
   const double h2 = h * h;
   double last = std::numeric_limits<double>::infinity();
   int halvings = 0;
   for (int it = 0;; ++it, ++rep.iterations) {
-    rep.residual = stage_residual(model, ws, p, h, t);
+    rep.residual = (it == 0 && std::isfinite(residual)) ? residual : stage_residual(model, ws, p, h, t);
     if (it > 0 && !(rep.residual <= last) && halvings < 10 && it < opt.max_iter) {
       ws.dz *= 0.5;
       for (int i = 0; i < s; ++i) {
@@ -174,13 +180,12 @@ StepReport radau_step(const Model& model, RadauWorkspace& ws, double h, const Ne
   };
   StepReport rep;
   predict(1.0, 1.0);
-  const bool taylor = stage_residual(model, ws, p, h, s.t) <= kPredictorCheck * (1.0 + inf_norm(ws.q0));
-  for (int k = taylor ? 0 : 1; k < 3 && !rep.converged; ++k) {
-    if (k > 0) {
-      predict(0.0, k == 1 ? 1.0 : 0.0);
-      ++rep.iterations;
-    }
-    newton(model, ws, p, h, s.t, opt, rep);
+  const double taylor_residual = stage_residual(model, ws, p, h, s.t);
+  const int first = taylor_residual <= kPredictorCheck * (1.0 + inf_norm(ws.q0)) ? 0 : 1;
+  for (int k = first; k < 3 && !rep.converged; ++k) {
+    if (k > 0) predict(0.0, k == 1 ? 1.0 : 0.0);
+    if (k > first) ++rep.iterations;  // a restart after a failed Newton counts as an iteration
+    newton(model, ws, p, h, s.t, opt, k == 0 ? taylor_residual : std::nan(""), rep);
   }
   if (!rep.converged) return rep;
   s.t += h;
@@ -214,13 +219,13 @@ bool radau_step_sensitivity(const Model& model, RadauWorkspace& ws, double h, co
     rows.middleCols(2 * r, nu) += ((1.0 - w1[i]) * h * h) * A_in;
     rows.middleCols(2 * r + nu, nu) += (w1[i] * h * h) * A_in;
   }
-  ws.rhs_p = ws.lu.solve(ws.rhs_p);  // (dQ_i, dλ̃_i)
-  if (!ws.rhs_p.allFinite()) return false;
+  ws.sol_p.noalias() = ws.lu.solve(ws.rhs_p);  // (dQ_i, dλ̃_i); not in place, which allocates
+  if (!ws.sol_p.allFinite()) return false;
   // dV_s = Σ_j (A⁻¹)_sj (dQ_j − dq_n) / h, computed before dq is overwritten
   ds.hist = -e[s - 1] * ds.dq;
-  for (int j = 0; j < s; ++j) ds.hist += p.A_inv(s - 1, j) * ws.rhs_p.middleRows(j * b, r);
+  for (int j = 0; j < s; ++j) ds.hist += p.A_inv(s - 1, j) * ws.sol_p.middleRows(j * b, r);
   ds.dv = ds.hist / h;
-  ds.dq = ws.rhs_p.middleRows((s - 1) * b, r);
+  ds.dq = ws.sol_p.middleRows((s - 1) * b, r);
   return true;
 }
 

@@ -138,6 +138,8 @@ Index ShootingNLP::jacobian_nonzeros(const Model& model, int N) {
 }
 
 std::size_t ShootingNLP::memory_bytes(const Model& model, const ShootingSettings& settings) {
+  if (settings.method == Method::kRadauIIA && (settings.stages < 1 || settings.stages > 3))
+    throw std::invalid_argument("stages must be 1, 2 or 3 (Radau IIA)");
   const std::size_t N = static_cast<std::size_t>(std::max(settings.N, 0));
   const std::size_t r = model.nq(), s = model.n_inputs(), d = sizeof(double);
   const IntegratorWorkspace one(model, radau_stages(settings));

@@ -211,7 +211,8 @@ def main(argv: list[str] | None = None) -> int:
     solve.add_argument("--integrator", choices=INTEGRATORS, default="generalized-alpha",
                        help="generalized-alpha: the paper's, second order (default); radau-iia: 3-stage Radau "
                             "IIA, order 5 in positions and 3 in velocities, L-stable (--M 1 tracks the "
-                            "benchmarks 70-80x better than --M 5 of generalized-alpha); extrapolated: "
+                            "benchmarks 70-2900x better than --M 5 of generalized-alpha at 0.5-1.4x the "
+                            "time); extrapolated: "
                             "generalized-alpha with M and 2M steps combined, third order")
     solve.add_argument("--rho-inf", type=float, default=0.8, help="spectral radius at infinity (default 0.8)")
     solve.add_argument("--threads", type=int, default=None, help="threads for the intervals (default: all cores)")

@@ -269,7 +269,8 @@ def simulate(model: Model, q0: Any, v0: Any, t0: float, tf: float, h: float, inp
     ``tol`` and ``max_iter`` set the Newton iteration of each step, ``linear_algebra`` its LU ("auto",
     "dense" or "sparse"); non-convergence raises :class:`IntegrationError` naming the step. ``method``:
     "generalized-alpha" (ρ∞ = ``rho_inf``) or "radau-iia" (``stages`` 1, 2 or 3; u linear between the
-    step times at the stage times).
+    step times at the stage times, so a smooth callable caps Radau's order at 2: pass a smaller h, or
+    ``(t_nodes, u_nodes)`` whose nodes are step times, docs/theory.md §2.6).
     """
     t0, tf, h = finite_number(t0, "t0"), finite_number(tf, "tf"), _positive(h, "h")
     check_model(model)

@@ -144,9 +144,9 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     fallback of a failed SQP, uses L-BFGS.
     ``integrator``: "generalized-alpha" (the paper's, second order); "radau-iia": M steps of the 3-stage
     Radau IIA collocation (cpp/include/umdms/radau.hpp: order 5 in the positions, 3 in the velocities,
-    L-stable, so stiff beam modes are damped within a step; one step per interval tracks the benchmarks
-    70–80× better than five generalized-α steps at about the same time, docs/validation.md §2.4; ρ∞
-    does not apply); or "extrapolated": each interval also with 2M steps of h/2 and the NLP on
+    L-stable, so stiff beam modes are damped within a step; one step per interval tracks the three
+    benchmarks 70–2900× better than five generalized-α steps at 0.5–1.4× their time, docs/validation.md
+    §2.4; ρ∞ does not apply); or "extrapolated": each interval also with 2M steps of h/2 and the NLP on
     (4 F_{h/2} − F_h)/3, third order, exact Jacobian, three times the integration
     (``umdms._extrapolation``; the dense arrays are the 2M-step integration and ``settings["M"]`` says 2M).
     ``accuracy``: a true tracking error to reach, in output units (max over time of ‖y − y_d‖₂ of the

@@ -1,6 +1,6 @@
 // The Radau IIA tableaus and steps of radau.hpp, on models read from the model text: the tableaus meet
 // the collocation order conditions, a linear oscillator converges at order 2s − 1, a stiff one is damped
-// within a step (L-stability), and a pendulum's stages stay on Φ(q) = 0.
+// within a step (L-stability), and a pendulum's swing converges at fifth order.
 #include <cmath>
 #include <string>
 
@@ -22,15 +22,13 @@ StepState initial(const Model& model, Vec q, Vec v) {
   return s;
 }
 
-bool integrate(const Model& model, int stages, double h, int n, StepState& s, double* max_phi = nullptr) {
+bool integrate(const Model& model, int stages, double h, int n, StepState& s) {
   RadauWorkspace ws(model, stages);
   ws.U.setZero();
   NewtonSettings opt;
   opt.tol = 1e-13;
   for (int k = 0; k < n; ++k) {
     if (!radau_step(model, ws, h, opt, s).converged) return false;
-    if (max_phi)
-      for (const ModelData& d : ws.data) *max_phi = std::max(*max_phi, d.Phi.cwiseAbs().maxCoeff());
   }
   return true;
 }
@@ -84,16 +82,22 @@ void stiff_oscillator_is_damped_within_a_step() {
   }
 }
 
-void pendulum_stages_stay_on_the_constraint() {
+void pendulum_swing_converges_at_fifth_order() {
+  // Hinged at its body node the pendulum's constraints are linear in q: the angle converges like an
+  // ODE's, 2^5 per halving at s = 3 (reference: h/8).
   const Model model = model_of(
       "nq 3\ngravity 0 -9.81\nrigid_body q0 q1 q2 1 0.5 0 0.0833333333333333\nhinge =0 =0 q0 q1\n");
-  for (int stages = 1; stages <= 3; ++stages) {
+  double theta[3];
+  const int steps[3] = {20, 40, 160};
+  for (int i = 0; i < 3; ++i) {
     StepState s = initial(model, Vec::Zero(3), Vec::Zero(3));
-    double max_phi = 0.0;
-    UMDMS_CHECK(integrate(model, stages, 0.01, 100, s, &max_phi), "s = %d: a step failed", stages);
-    UMDMS_CHECK(max_phi < 1e-12, "s = %d: |Phi| reached %.3g", stages, max_phi);
-    UMDMS_CHECK(s.q[2] < -0.5, "s = %d: the pendulum did not fall: theta %.3f", stages, s.q[2]);
+    UMDMS_CHECK(integrate(model, 3, 1.0 / steps[i], steps[i], s), "n %d: a step failed", steps[i]);
+    UMDMS_CHECK(std::abs(s.q[0]) < 1e-12 && std::abs(s.q[1]) < 1e-12, "the hinge moved: %.3g %.3g", s.q[0], s.q[1]);
+    theta[i] = s.q[2];
   }
+  const double order = std::log2(std::abs(theta[0] - theta[2]) / std::abs(theta[1] - theta[2]));
+  UMDMS_CHECK(order > 4.5 && order < 5.6, "observed order %.3f (theta %.12f, %.12f, %.12f)", order, theta[0], theta[1],
+              theta[2]);
 }
 
 }  // namespace
@@ -102,6 +106,6 @@ int main() {
   tableaus_meet_the_order_conditions();
   linear_oscillator_converges_at_order_2s_minus_1();
   stiff_oscillator_is_damped_within_a_step();
-  pendulum_stages_stay_on_the_constraint();
+  pendulum_swing_converges_at_fifth_order();
   UMDMS_TEST_MAIN_END();
 }

@@ -47,8 +47,8 @@ struct RadauWorkspace {
   Vec q0, v0, vdot0, lambda0;   // the step's start
   Mat S;                        // s(r + m)², iteration matrix, unknowns ordered (Q_1, λ̃_1, …, Q_s, λ̃_s)
   Eigen::PartialPivLU<Mat> lu;
-  Vec rhs, sol, dz;             // s(r + m)
-  Mat rhs_p;                    // s(r + m) × np: the sensitivity system's right-hand side, then its solution
+  Vec rhs, dz;                  // s(r + m): the residual, the Newton step
+  Mat rhs_p, sol_p;             // s(r + m) × np: the sensitivity system's right-hand side and solution
   std::size_t heap_bytes() const;
 };
 
