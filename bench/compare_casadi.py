@@ -34,7 +34,10 @@ inputs).
 
     python bench/compare_casadi.py [--N 40 80 160 320 640 1280] [--M 5] [--radau-M 1] [--threads 2] [--repeats 3]
         [--variants rk4-lbfgs rk4-lbfgs-map rk4-exact-map collocation-lbfgs-map rk4-lbfgs-jit rk4-lbfgs-map-jit]
-        [--json out.json]
+        [--interleaved 15] [--json out.json]
+
+``--interleaved K`` then times umdms (both integrators) and the fastest CasADi variant in K rounds taken
+in turn, the comparison that a drifting shared machine still allows.
 """
 from __future__ import annotations
 
@@ -216,6 +219,28 @@ def time_casadi(variant, problem, f, yfun, N, M, threads, repeats, max_seconds=f
     return stats, statistics.median(times), max(times), reference_error(f, yfun, problem, t_nodes, X[0], U)
 
 
+def interleaved(problem, f, yfun, N, M, radau_M, variant, threads, rounds):
+    """Medians of `rounds` rounds, each one umdms generalized-α solve, one umdms Radau IIA solve and one
+    CasADi `variant` solve in turn: on a shared machine whose speed drifts, the three see the same drift,
+    and the median of the per-round ratios compares them."""
+    solver, _, t_nodes = build(variant, problem, f, yfun, N, M, threads)
+    w0 = guess(problem, t_nodes)
+    t = {"alpha": [], "radau": [], "casadi": []}
+    for _ in range(rounds):
+        for key, run in (("alpha", lambda: umdms.solve_dms(problem, N=N, M=M, threads=threads, progress=False)),
+                         ("radau", lambda: umdms.solve_dms(problem, N=N, M=radau_M, threads=threads, progress=False,
+                                                           integrator="radau-iia")),
+                         ("casadi", lambda: solver(x0=w0, lbg=0, ubg=0))):
+            t0 = time.perf_counter()
+            run()
+            t[key].append(time.perf_counter() - t0)
+    med = {k: statistics.median(v) for k, v in t.items()}
+    ratio = {k: statistics.median(c / u for c, u in zip(t["casadi"], t[k])) for k in ("alpha", "radau")}
+    print(f"{N:5d} interleaved, {rounds} rounds (median; median per-round ratio CasADi {variant} / umdms): "
+          f"umdms generalized-α M = {M} {med['alpha']:.3f} s ({ratio['alpha']:.2f}x), umdms Radau IIA M = {radau_M} "
+          f"{med['radau']:.3f} s ({ratio['radau']:.2f}x), CasADi {med['casadi']:.3f} s", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--N", type=int, nargs="+", default=[40, 80, 160, 320, 640, 1280])
@@ -230,6 +255,9 @@ def main() -> None:
                     help="run the equal-accuracy umdms rows (up to 16 × M) only up to this N")
     ap.add_argument("--radau-M", type=int, default=1,
                     help="also umdms with Radau IIA at this many steps per interval (0: not)")
+    ap.add_argument("--interleaved", type=int, default=0,
+                    help="then, per N, this many rounds of umdms (both integrators) and the fastest CasADi "
+                         "variant in turn (0: not)")
     ap.add_argument("--json")
     args = ap.parse_args()
     _import_casadi()
@@ -300,6 +328,12 @@ def main() -> None:
                                  "iterations": stats["iter_count"], "success": True, "dense_error": err,
                                  "umdms_speedup": t_ca / t_umdms})
                     break
+        if args.interleaved and args.variants:
+            fastest = min((r for r in rows if r["N"] == N and r["method"].startswith("casadi") and r["success"]),
+                          key=lambda r: r["seconds"], default=None)
+            if fastest:
+                interleaved(problem, f, yfun, N, args.M, args.radau_M or 1, fastest["method"].split(" ", 1)[1],
+                            args.threads, args.interleaved)
     if args.json:
         from umdms._io import atomic_write
 
