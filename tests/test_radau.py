@@ -160,6 +160,51 @@ def test_accuracy_request_with_radau_is_met_at_once_or_names_N():
     assert not floor.success and "increase N" in floor.message and floor.settings["accuracy"]["M"] < 200
 
 
+def test_radau_transcription_jacobian_matches_central_differences():
+    from helpers import central_jacobian, rel_error
+    from umdms.shooting import rigid_motion
+    from umdms.transcription import _radau_guess
+    problem, N = cart_three_arms_problem(), 4
+    t = np.linspace(problem.t0, problem.tf, N + 1)
+    rigid = rigid_motion(problem, t)
+    Y, Yd, _ = problem.trajectory.evaluate(t)
+    settings = umdms._core.TranscriptionSettings(K=N, t0=problem.t0, tf=problem.tf, method="radau-iia")
+    nlp = umdms._core.TranscriptionNLP(problem.model.core, settings, Y, problem.objective_terms(N, rigid.q), Yd[0])
+    x = _radau_guess(problem, t, rigid, rigid.v) + 1e-3 * np.random.default_rng(5).standard_normal(nlp.n_variables)
+    out = nlp.evaluate(x, True)
+    rows, cols = nlp.jacobian_structure()
+    assert len(set(zip(rows.tolist(), cols.tolist()))) == rows.size
+    assert umdms._core.TranscriptionNLP.jacobian_nonzeros(problem.model.core, N, settings) == rows.size
+    J = np.zeros((nlp.n_constraints, nlp.n_variables))
+    J[rows, cols] = out["jac"]
+    J_fd = central_jacobian(lambda xx: nlp.evaluate(xx, False)["c"], x, eps=1e-6)
+    assert rel_error(J, J_fd) < 1e-7
+    mask = np.ones_like(J, dtype=bool)
+    mask[rows, cols] = False
+    assert np.max(np.abs(J_fd[mask])) < 1e-7  # the pattern misses no entry
+    g_fd = central_jacobian(lambda xx: np.array([nlp.objective(xx)[0]]), x, eps=1e-6)[0]
+    assert rel_error(out["grad"], g_fd) < 1e-6 and np.abs(out["grad"]).max() > 0
+
+
+def test_radau_transcription_agrees_with_radau_shooting(radau_solution):
+    """DT with 80 Radau steps and DMS with 80 intervals of one Radau step discretize alike; they differ by
+    DT's output rate condition at t0 and the NLP tolerance (measured: β within 2.9e-5 of a 0.151 rad
+    peak, inputs within 3e-4 of their peaks), and both track to 9.2e-7 m, where generalized-α DT at the
+    same 80 steps tracks to 1.6e-3 m."""
+    problem = cart_three_arms_problem()
+    dt = umdms.solve_dt(problem, N=80, integrator="radau-iia", progress=False)
+    assert dt.success and dt.settings["integrator"] == "radau-iia"
+    beta_dt, beta_dms = dt.q_nodes @ problem.internal, radau_solution.q_nodes @ problem.internal
+    assert np.abs(beta_dt - beta_dms).max() < 1e-3 * np.abs(beta_dms).max()
+    peak = np.abs(radau_solution.u_nodes).max(axis=0)
+    assert np.all(np.abs(dt.u_nodes - radau_solution.u_nodes).max(axis=0) < 3e-3 * peak)
+    assert dt.verify().tracking_error < 2e-6
+    # λ(t0) is the consistent start's, as DMS's first column; λ(t_n) the last stage's
+    assert np.abs(dt.lam - radau_solution.lam).max() < 3e-3 * np.abs(radau_solution.lam).max()
+    with pytest.raises(ValueError, match="integrator must be one of"):
+        umdms.solve_dt(problem, N=10, integrator="extrapolated", progress=False)
+
+
 def test_bad_method_and_stages_are_named():
     q0, v0, u0, u1 = random_consistent_state(0)
     with pytest.raises(ValueError, match="method must be one of"):

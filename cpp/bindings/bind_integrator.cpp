@@ -78,6 +78,11 @@ void bind_integrator(py::module_& m) {
       "step_states_bytes",
       [](std::shared_ptr<Model> model, int steps) { return step_states_bytes(*model, steps); },
       "model"_a.none(false), "steps"_a, "Heap bytes of the states (q, v, vdot, lambda) of steps + 1 step times.");
+  py::class_<RadauIIA>(m, "RadauIIA", "The Butcher tableau of the s-stage Radau IIA method, s = 1, 2 or 3.")
+      .def(py::init<int>(), "stages"_a)
+      .def_readonly("stages", &RadauIIA::stages)
+      .def_readonly("A", &RadauIIA::A)
+      .def_readonly("c", &RadauIIA::c);
   py::class_<GeneralizedAlpha>(m, "GeneralizedAlpha", "Chung-Hulbert parameters from rho_inf in [0, 1].")
       .def(py::init<double>(), "rho_inf"_a)
       .def_readonly("rho_inf", &GeneralizedAlpha::rho_inf)

@@ -111,15 +111,22 @@ void bind_settings(py::module_& m) {
 
   const TranscriptionSettings dt_defaults;
   py::class_<TranscriptionSettings>(m, "TranscriptionSettings",
-                                    "Direct transcription: K generalized-alpha steps over [t0, tf].")
-      .def(py::init([](int K, double t0, double tf, double rho_inf) { return TranscriptionSettings{K, t0, tf, rho_inf}; }),
+                                    "Direct transcription: K steps (method) over [t0, tf].")
+      .def(py::init([](int K, double t0, double tf, double rho_inf, const std::string& method, int stages) {
+             return TranscriptionSettings{K, t0, tf, rho_inf, method_of(method), stages};
+           }),
            py::kw_only(), "K"_a = dt_defaults.K, "t0"_a = dt_defaults.t0, "tf"_a = dt_defaults.tf,
-           "rho_inf"_a = dt_defaults.rho_inf)
+           "rho_inf"_a = dt_defaults.rho_inf, "method"_a = "generalized-alpha", "stages"_a = dt_defaults.stages)
       .def_readwrite("K", &TranscriptionSettings::K)
       .def_readwrite("t0", &TranscriptionSettings::t0)
       .def_readwrite("tf", &TranscriptionSettings::tf)
       .def_readwrite("rho_inf", &TranscriptionSettings::rho_inf)
+      .def_property(
+          "method", [](const TranscriptionSettings& s) { return std::string(name_of(s.method)); },
+          [](TranscriptionSettings& s, const std::string& name) { s.method = method_of(name); })
+      .def_readwrite("stages", &TranscriptionSettings::stages)
       .def("__repr__", [](const TranscriptionSettings& s) {
-        return py::str("TranscriptionSettings(K={}, t0={!r}, tf={!r}, rho_inf={!r})").format(s.K, s.t0, s.tf, s.rho_inf);
+        return py::str("TranscriptionSettings(K={}, t0={!r}, tf={!r}, rho_inf={!r}, method={!r}, stages={})")
+            .format(s.K, s.t0, s.tf, s.rho_inf, name_of(s.method), s.stages);
       });
 }

@@ -48,11 +48,12 @@ void bind_transcription(py::module_& m) {
           "x"_a, "with_jacobian"_a = true)
       .def_static(
           "jacobian_nonzeros",
-          [](std::shared_ptr<Model> model, int K) {
+          [](std::shared_ptr<Model> model, int K, const TranscriptionSettings& scheme) {
             if (K < 1) throw std::invalid_argument("the number of steps must be >= 1");
-            return TranscriptionNLP::jacobian_nonzeros(model, K);
+            return TranscriptionNLP::jacobian_nonzeros(model, K, scheme);
           },
-          "model"_a.none(false), "K"_a, "The Jacobian entries of the NLP of K steps (with the output rate row at t0).")
+          "model"_a.none(false), "K"_a, "scheme"_a = TranscriptionSettings(),
+          "The Jacobian entries of the NLP of K steps (with the output rate row at t0) of scheme's method.")
       .def_static(
           "memory_bytes",
           [](std::shared_ptr<Model> model, const TranscriptionSettings& settings) {
@@ -60,5 +61,5 @@ void bind_transcription(py::module_& m) {
             return TranscriptionNLP::memory_bytes(model, settings);
           },
           "model"_a.none(false), "settings"_a, "Heap bytes that constructing this NLP allocates.")
-      .def_property_readonly("variables_per_step", &TranscriptionNLP::variables_per_step, "variables per step: 4r + m + s");
+      .def_property_readonly("variables_per_step", &TranscriptionNLP::variables_per_step, "variables per step: 4r + m + s (Radau IIA: (stages + 1) r + stages m + s)");
 }

@@ -24,6 +24,12 @@ TranscriptionNLP::TranscriptionNLP(std::shared_ptr<const Model> model, const Tra
       data_(*model_),
       data2_(*model_) {
   const int K = settings.K;
+  if (settings.method == Method::kRadauIIA) {
+    if (settings.stages < 1 || settings.stages > 3) throw std::invalid_argument("stages must be 1, 2 or 3 (Radau IIA)");
+    radau_ = true;
+    tableau_ = RadauIIA(settings.stages);
+    nz_ = (settings.stages + 1) * r_ + settings.stages * m_ + s_;
+  }
   const double t0 = settings.t0, tf = settings.tf;
   if (K < 1) throw std::invalid_argument("the number of steps must be >= 1");
   if (!std::isfinite(t0) || !std::isfinite(tf) || !(tf > t0)) throw std::invalid_argument("t0 < tf must be finite");
@@ -33,14 +39,19 @@ TranscriptionNLP::TranscriptionNLP(std::shared_ptr<const Model> model, const Tra
   check_objective(*model_, objective_, K);
   h_ = (tf - t0) / K;
   n_c_ = 3 * m_ + 2 * r_ + ny_ + ydot_d0_.size() + K * (4 * r_ + m_ + ny_);
+  if (radau_) {
+    const Index st = settings.stages, stage_block = (st - 1) * r_ + st * m_;
+    n_c_ = 2 * m_ + ny_ + ydot_d0_.size() + K * (st * r_ + (st - 1) * m_ + r_ + m_ + ny_) + stage_block;
+  }
   find_patterns();
   build_structure();
 }
 
-Index TranscriptionNLP::jacobian_nonzeros(std::shared_ptr<const Model> model, int K) {
+Index TranscriptionNLP::jacobian_nonzeros(std::shared_ptr<const Model> model, int K,
+                                          const TranscriptionSettings& scheme) {
   const Index ny = model->n_outputs();
   auto count = [&](int steps) {
-    TranscriptionSettings s;
+    TranscriptionSettings s = scheme;
     s.K = steps;
     return TranscriptionNLP(model, s, Mat::Zero(steps + 1, ny), {}, Vec::Zero(ny)).n_nonzeros();
   };
@@ -49,7 +60,7 @@ Index TranscriptionNLP::jacobian_nonzeros(std::shared_ptr<const Model> model, in
 }
 
 std::size_t TranscriptionNLP::memory_bytes(std::shared_ptr<const Model> model, const TranscriptionSettings& settings) {
-  const std::size_t nnz = static_cast<std::size_t>(jacobian_nonzeros(model, settings.K));
+  const std::size_t nnz = static_cast<std::size_t>(jacobian_nonzeros(model, settings.K, settings));
   const std::size_t y_d = (static_cast<std::size_t>(settings.K) + 1) * (model->n_outputs() + 1) * sizeof(double);
   return 2 * sizeof(int) * nnz + y_d + 2 * heap_bytes(ModelData(*model));
 }
@@ -71,6 +82,8 @@ void TranscriptionNLP::find_patterns() {
   pattern(sums.dBv_dq, dBv_);
   pattern(sums.dHv_dq + sums.dBv_dq, acc_q_);
   pattern(model_->input_matrix(), A_);
+  pattern(sums.M + sums.Ct, MC_);
+  pattern(sums.M + sums.Ct + sums.Kt, MCK_);
 }
 
 void TranscriptionNLP::build_structure() {
@@ -81,6 +94,87 @@ void TranscriptionNLP::build_structure() {
   Vec x = Vec::Zero(n_variables()), c = Vec::Zero(n_c_), grad = Vec::Zero(n_variables()), none(0);
   double f = 0.0;
   evaluate(x, c, none, f, grad, false);
+}
+
+template <class Emit, class BlockFn>
+void TranscriptionNLP::evaluate_radau(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> c, Emit& emit, BlockFn& block) {
+  const RadauIIA& p = tableau_;
+  const int st = p.stages;
+  const Index oq = 0, ov = r_, ou = 2 * r_, oQ = 2 * r_ + s_, oL = oQ + (st - 1) * r_;
+  const double ds = dyn_scale_, h = h_;
+  const Mat& A = model_->input_matrix();
+  const Vec zm = Vec::Zero(m_), zr = Vec::Zero(r_);
+  auto z = [&](int n, Index off, Index len) { return x.segment(n * nz_ + off, len); };
+  auto identity = [&](Index row0, Index col0, Index len, double value) {
+    for (Index i = 0; i < len; ++i) emit(row0 + i, col0 + i, value);
+  };
+  // n = 0: the kinematic conditions and the outputs (the rate row as generalized-α's)
+  umdms::evaluate(*model_, data_, z(0, oq, r_), z(0, ov, r_), zr, zm, t0_, kConstraints | kConstraintRate | kOutputs);
+  c.segment(0, m_) = data_.Phi;
+  block(B_, 0, oq, data_.B, 1.0, false);
+  c.segment(m_, m_) = data_.B * z(0, ov, r_);
+  block(dBv_, m_, oq, data_.dBv_dq, 1.0, false);
+  block(B_, m_, ov, data_.B, 1.0, false);
+  Index R = 2 * m_;
+  c.segment(R, ny_) = data_.y - y_d_.row(0).transpose();
+  block(D_, R, oq, data_.D, 1.0, false);
+  R += ny_;
+  if (ydot_d0_.size() != 0) {
+    c.segment(R, ny_) = data_.D * z(0, ov, r_) - ydot_d0_;
+    block(dDv_, R, oq, data_.dDv_dq, 1.0, false);
+    block(D_, R, ov, data_.D, 1.0, false);
+    R += ny_;
+  }
+  Mat Q(r_, st), V(r_, st), W(r_, st), M_ij(r_, r_);
+  for (int n = 0; n < K_; ++n) {
+    const Index cn = n * nz_, c1 = (n + 1) * nz_;
+    auto stage_col = [&](int j) { return j < st - 1 ? cn + oQ + j * r_ : c1 + oq; };  // columns of Q_j
+    for (int j = 0; j < st - 1; ++j) Q.col(j) = z(n, oQ + j * r_, r_);
+    Q.col(st - 1) = z(n + 1, oq, r_);
+    const Vec q0 = z(n, oq, r_), v0 = z(n, ov, r_), u0 = z(n, ou, s_), u1 = z(n + 1, ou, s_);
+    V = ((Q.colwise() - q0) * p.A_inv.transpose()) / h;
+    W = ((V.colwise() - v0) * p.A_inv.transpose()) / h;
+    for (int i = 0; i < st; ++i) {
+      const auto Li = z(n, oL + i * m_, m_);
+      umdms::evaluate(*model_, data_, Q.col(i), V.col(i), W.col(i), Li, t0_ + (n + p.c[i]) * h,
+                      kMass | kForces | kTangent | kConstraints);
+      const Vec ui = (1.0 - p.c[i]) * u0 + p.c[i] * u1;
+      c.segment(R, r_) = ds * (data_.M * W.col(i) + data_.g + data_.B.transpose() * Li - A * ui);
+      for (int j = 0; j < st; ++j) {  // ∂/∂Q_j = (A⁻²)_ij M/h² + (A⁻¹)_ij C/h + δ_ij K
+        M_ij = (p.A_inv2(i, j) / (h * h)) * data_.M + (p.A_inv(i, j) / h) * data_.Ct;
+        if (i == j) M_ij += data_.Kt;
+        block(i == j ? MCK_ : MC_, R, stage_col(j), M_ij, ds, false);
+      }
+      M_ij = (-p.e2[i] / (h * h)) * data_.M - (p.e[i] / h) * data_.Ct;
+      block(MC_, R, cn + oq, M_ij, ds, false);
+      block(M_, R, cn + ov, data_.M, -ds * p.e[i] / h, false);
+      block(B_, R, cn + oL + i * m_, data_.B, ds, true);
+      block(A_, R, cn + ou, A, -ds * (1.0 - p.c[i]), false);
+      block(A_, R, c1 + ou, A, -ds * p.c[i], false);
+      R += r_;
+      if (i < st - 1) {
+        c.segment(R, m_) = data_.Phi;
+        block(B_, R, stage_col(i), data_.B, 1.0, false);
+        R += m_;
+      }
+    }
+    // v_{n+1} = V_s = Σ_j (A⁻¹)_sj (Q_j − q_n) / h
+    c.segment(R, r_) = z(n + 1, ov, r_) - V.col(st - 1);
+    identity(R, c1 + ov, r_, 1.0);
+    for (int j = 0; j < st; ++j) identity(R, stage_col(j), r_, -p.A_inv(st - 1, j) / h);
+    identity(R, cn + oq, r_, p.e[st - 1] / h);
+    R += r_;
+    umdms::evaluate(*model_, data_, Q.col(st - 1), zr, zr, zm, t0_ + (n + 1) * h, kConstraints | kOutputs);
+    c.segment(R, m_) = data_.Phi;
+    block(B_, R, c1 + oq, data_.B, 1.0, false);
+    R += m_;
+    c.segment(R, ny_) = data_.y - y_d_.row(n + 1).transpose();
+    block(D_, R, c1 + oq, data_.D, 1.0, false);
+    R += ny_;
+  }
+  const Index stage_block = (st - 1) * r_ + st * m_;  // step K's, fixed to zero
+  c.segment(R, stage_block) = z(K_, oQ, stage_block);
+  identity(R, K_ * nz_ + oQ, stage_block, 1.0);
 }
 
 void TranscriptionNLP::evaluate(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> c, Eigen::Ref<Vec> jac, double& f,
@@ -112,6 +206,10 @@ void TranscriptionNLP::evaluate(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> 
   auto z = [&](int n, Index off, Index len) { return x.segment(n * nz_ + off, len); };
 
   f = objective(x, grad);
+  if (radau_) {
+    evaluate_radau(x, c, emit, block);
+    return;
+  }
 
   // n = 0
   {
@@ -194,7 +292,8 @@ void TranscriptionNLP::evaluate(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> 
 
 double TranscriptionNLP::objective(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> grad) const {
   grad.setZero();
-  return evaluate_objective(*model_, objective_, NodeLayout{nz_, 0, r_, 4 * r_ + m_, K_}, h_, x, grad);
+  const Index ou = radau_ ? 2 * r_ : 4 * r_ + m_;
+  return evaluate_objective(*model_, objective_, NodeLayout{nz_, 0, r_, ou, K_}, h_, x, grad);
 }
 
 }  // namespace umdms

@@ -208,6 +208,13 @@ class NewtonSettings:
     max_iter: int
     linear_algebra: str
 
+class RadauIIA:
+    """The Butcher tableau of the s-stage Radau IIA method, s = 1, 2 or 3."""
+    def __init__(self, stages: int) -> None: ...
+    stages: int
+    A: np.ndarray
+    c: np.ndarray
+
 class IntegrationSettings:
     """Constant step h; method 'generalized-alpha' (from rho_inf) or 'radau-iia' (stages 1, 2 or 3)."""
     def __init__(self, *, h: float = ..., rho_inf: float = ..., newton: NewtonSettings = ...,
@@ -235,12 +242,15 @@ class ShootingSettings:
     stages: int
 
 class TranscriptionSettings:
-    """Direct transcription: K generalized-alpha steps over [t0, tf]."""
-    def __init__(self, *, K: int = ..., t0: float = ..., tf: float = ..., rho_inf: float = ...) -> None: ...
+    """Direct transcription: K steps (method) over [t0, tf]."""
+    def __init__(self, *, K: int = ..., t0: float = ..., tf: float = ..., rho_inf: float = ...,
+                 method: str = ..., stages: int = ...) -> None: ...
     K: int
     t0: float
     tf: float
     rho_inf: float
+    method: str
+    stages: int
 
 # (a (2r+s), b (nodes), weight, terminal), or (empty, empty, weight, terminal, beams) for the strain
 # energy of the beam elements `beams` (InverseDynamicsProblem.objective_terms builds them).
@@ -275,7 +285,7 @@ class TranscriptionNLP:
     step: float
     variables_per_step: int
     @staticmethod
-    def jacobian_nonzeros(model: Model, K: int) -> int: ...
+    def jacobian_nonzeros(model: Model, K: int, scheme: TranscriptionSettings = ...) -> int: ...
     @staticmethod
     def memory_bytes(model: Model, settings: TranscriptionSettings) -> int: ...
     def jacobian_structure(self) -> tuple[NDArray[np.int32], NDArray[np.int32]]: ...

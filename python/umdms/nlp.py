@@ -216,14 +216,17 @@ def shooting_memory(model: Any, N: int, M: int, integrator: str = "generalized-a
     return core + solver + 8 * (N * M + 1) * (1 + 3 * r + m + s + ny)
 
 
-def transcription_memory(model: Any, K: int) -> int:
+def transcription_memory(model: Any, K: int, integrator: str = "generalized-alpha") -> int:
     """Bytes a DT solve of K steps needs: what the core's NLP allocates (``TranscriptionNLP.memory_bytes``),
     the NLP solver's share (:func:`_solver_memory`, a row group per step), and the solution's arrays per
-    step."""
-    width, ny = 4 * model.nq + model.n_constraints + model.n_inputs, model.n_outputs
-    small = _core.TranscriptionNLP(model.core, _core.TranscriptionSettings(K=4), np.zeros((5, ny)), [], np.zeros(ny))
-    nnz = _core.TranscriptionNLP.jacobian_nonzeros(model.core, K)
-    core = _core.TranscriptionNLP.memory_bytes(model.core, _core.TranscriptionSettings(K=K))
+    step. ``integrator``: solve_dt's."""
+    ny = model.n_outputs
+    scheme = _core.TranscriptionSettings(K=K, method="radau-iia" if integrator == "radau-iia" else "generalized-alpha")
+    small_settings = _core.TranscriptionSettings(K=4, method=scheme.method)
+    small = _core.TranscriptionNLP(model.core, small_settings, np.zeros((5, ny)), [], np.zeros(ny))
+    width = small.variables_per_step
+    nnz = _core.TranscriptionNLP.jacobian_nonzeros(model.core, K, scheme)
+    core = _core.TranscriptionNLP.memory_bytes(model.core, scheme)
     return core + _solver_memory(K + 1, _kkt_group(small), nnz) + 8 * (K + 1) * (1 + width + ny)
 
 
@@ -237,11 +240,12 @@ def check_size(model: Any, N: Any, M: Any, method: str = "DMS", width: Optional[
     if width is None:
         nx, nnz = 2 * model.nq + model.n_inputs, _core.ShootingNLP.jacobian_nonzeros(model.core, N)
     else:
-        nx, nnz = width, _core.TranscriptionNLP.jacobian_nonzeros(model.core, N)
+        scheme = _core.TranscriptionSettings(method="radau-iia" if integrator == "radau-iia" else "generalized-alpha")
+        nx, nnz = width, _core.TranscriptionNLP.jacobian_nonzeros(model.core, N, scheme)
     if (N + 1) * nx > INT32_MAX or N * M > INT32_MAX or nnz > INT32_MAX:
         raise ValueError(f"N = {N}, M = {M}: the NLP's {(N + 1) * nx} variables, {nnz} Jacobian entries and "
                          f"{N * M} steps must stay below 2^31 (the indices of the core and of Ipopt are C ints)")
-    need = shooting_memory(model, N, M, integrator) if width is None else transcription_memory(model, N)
+    need = shooting_memory(model, N, M, integrator) if width is None else transcription_memory(model, N, integrator)
     have = memory_limit()
     if have and need > have:
         raise ValueError(f"N = {N}, M = {M}: the {method} NLP needs about {need / 1e9:.3g} GB of memory, more than "

@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "umdms/generalized_alpha.hpp"
+#include "umdms/radau.hpp"
 #include "umdms/shooting.hpp"
 
 namespace umdms {
@@ -36,7 +37,17 @@ struct TranscriptionSettings {
   int K = 240;                 // steps of h = (tf − t0) / K
   double t0 = 0.0, tf = 1.0;
   double rho_inf = 0.8;
+  Method method = Method::kGeneralizedAlpha;  // or Radau IIA (the layout below the class)
+  int stages = 3;
 };
+
+// With Method::kRadauIIA the steps are Radau IIA collocation steps (radau.hpp) and, per step n,
+//     z_n = (q_n, v_n, u_n, Q_1 … Q_{s−1}, Λ_1 … Λ_s)          (s + 1) r + s m + s_in values,
+// the stage values of the step from t_n to t_{n+1} (Q_s = q_{n+1}, Λ_s = λ_{n+1}); the stage block of
+// step K belongs to no step and is fixed to zero. Constraints: at n = 0 Φ(q0), B v0, y(q0) − y_d(t0)
+// and the output rate row; per step, stage by stage, the dynamic rows (forces at the stage, W and V
+// from the stage positions by the collocation conditions) and Φ(Q_i) (i < s), then v_{n+1} − V_s,
+// Φ(q_{n+1}), y(q_{n+1}) − y_d(t_{n+1}); last, the zero stage block of step K.
 
 class TranscriptionNLP {
  public:
@@ -47,7 +58,8 @@ class TranscriptionNLP {
 
   // The Jacobian entries of the NLP of K steps (with the output rate row at t0, as solve_dt builds it),
   // from the structure that NLPs of 1 and 2 steps build: every step adds the same blocks.
-  static Index jacobian_nonzeros(std::shared_ptr<const Model> model, int K);
+  static Index jacobian_nonzeros(std::shared_ptr<const Model> model, int K,
+                                 const TranscriptionSettings& scheme = TranscriptionSettings());  // its method
   // Heap bytes that constructing the NLP of these settings allocates (the Jacobian structure, y_d and
   // its two evaluation workspaces): what a caller checks against the memory it has.
   static std::size_t memory_bytes(std::shared_ptr<const Model> model, const TranscriptionSettings& settings);
@@ -55,7 +67,7 @@ class TranscriptionNLP {
   Index n_variables() const { return nz_ * (K_ + 1); }
   Index n_constraints() const { return n_c_; }
   Index n_nonzeros() const { return static_cast<Index>(rows_.size()); }
-  Index variables_per_step() const { return nz_; }  // 4r + m + s
+  Index variables_per_step() const { return nz_; }  // 4r + m + s (Radau IIA: (s + 1) r + s m + s_in)
   const std::vector<int>& jacobian_rows() const { return rows_; }
   const std::vector<int>& jacobian_cols() const { return cols_; }
   double step() const { return h_; }
@@ -71,6 +83,9 @@ class TranscriptionNLP {
   };
   void find_patterns();
   void build_structure();
+  // The Radau IIA constraints (the layout above), with the evaluate() helpers passed in.
+  template <class Emit, class BlockFn>
+  void evaluate_radau(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> c, Emit& emit, BlockFn& block);
 
   std::shared_ptr<const Model> model_;
   int K_;
@@ -82,6 +97,9 @@ class TranscriptionNLP {
   std::vector<ObjectiveTerm> objective_;
   Index r_, m_, s_, ny_, nz_, n_c_;
   Block M_, Kt_, Ct_, B_, D_, A_, dBv_, acc_q_, dDv_;  // patterns
+  Block MC_, MCK_;        // of M + C_t and M + C_t + K_t (Radau's stage blocks)
+  bool radau_ = false;
+  RadauIIA tableau_;
   std::vector<int> rows_, cols_;
   ModelData data_, data2_;
   std::mutex busy_;
