@@ -5,7 +5,7 @@ Then the global order of each scheme on the benchmark's motion (positions, veloc
 error ratio per halving of h against a fine Radau IIA integration of the same inputs). Results in
 docs/validation.md §2.4.
 
-    python bench/compare_integrators.py [--quick] [--threads 2]
+    python bench/compare_integrators.py [--quick] [--threads 2] [--independent]
 """
 from __future__ import annotations
 
@@ -88,11 +88,45 @@ def orders() -> None:
             prev = e
 
 
+def independent() -> None:
+    """The verify figure against an independent simulator: DOP853 (rtol 1e-11) on the relative-coordinate
+    model of bench/compare_casadi.py (built with CasADi, the bench extra), driven by the node inputs."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import compare_casadi as cc
+    from umdms.examples import cart_three_arms_relative
+
+    cc._import_casadi()
+    print("\nIndependent replay (DOP853 on relative coordinates; max over 2001 times of max_i |y_i − y_d,i|) "
+          "against verify() (max over the replay's steps of ‖y − y_d‖₂)")
+    print("| task | integrator | M | verify [m] | DOP853 [m] | ratio |")
+    print("|---|---|---:|---:|---:|---:|")
+    for name, make in (("cart_three_arms", cart_three_arms_problem), ("with gravity", gravity_problem)):
+        problem = make()
+        data = copy.deepcopy(cart_three_arms_data())
+        if name == "with gravity":
+            data["gravity"] = [0.0, -9.81]
+        f, yfun = cc.relative_model(data)
+        for integrator, M in (("generalized-alpha", 5), ("radau-iia", 1)):
+            sol = umdms.solve_dms(problem, N=80, M=M, integrator=integrator, threads=2, progress=False)
+            x0 = np.concatenate([cart_three_arms_relative(sol.q_nodes[0]), cart_three_arms_relative(sol.v_nodes[0])])
+            ref = cc.reference_error(f, yfun, problem, sol.t_nodes, x0, sol.u_nodes)
+            mine = sol.verify().tracking_error
+            print(f"| {name} | {integrator} | {M} | {mine:.2e} | {ref:.2e} | {mine / ref:.2f} |", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="one run per solve, no order study")
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--independent", action="store_true",
+                        help="only the comparison with an independent simulator (needs casadi, the bench extra)")
     args = parser.parse_args()
+    if args.independent:
+        independent()
+        return
     solves(args.threads, 1 if args.quick else 2)
     if not args.quick:
         orders()

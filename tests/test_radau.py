@@ -160,7 +160,8 @@ def test_accuracy_request_with_radau_is_met_at_once_or_names_N():
     assert not floor.success and "increase N" in floor.message and floor.settings["accuracy"]["M"] < 200
 
 
-def test_radau_transcription_jacobian_matches_central_differences():
+@pytest.mark.parametrize("stages", [1, 2, 3])
+def test_radau_transcription_jacobian_matches_central_differences(stages):
     from helpers import central_jacobian, rel_error
     from umdms.shooting import rigid_motion
     from umdms.transcription import _radau_guess
@@ -168,9 +169,12 @@ def test_radau_transcription_jacobian_matches_central_differences():
     t = np.linspace(problem.t0, problem.tf, N + 1)
     rigid = rigid_motion(problem, t)
     Y, Yd, _ = problem.trajectory.evaluate(t)
-    settings = umdms._core.TranscriptionSettings(K=N, t0=problem.t0, tf=problem.tf, method="radau-iia")
+    settings = umdms._core.TranscriptionSettings(K=N, t0=problem.t0, tf=problem.tf, method="radau-iia",
+                                                 stages=stages)
     nlp = umdms._core.TranscriptionNLP(problem.model.core, settings, Y, problem.objective_terms(N, rigid.q), Yd[0])
-    x = _radau_guess(problem, t, rigid, rigid.v) + 1e-3 * np.random.default_rng(5).standard_normal(nlp.n_variables)
+    x = 0.3 * np.random.default_rng(5).standard_normal(nlp.n_variables)
+    if stages == 3:  # near the guess too (its layout is solve_dt's)
+        x = _radau_guess(problem, t, rigid, rigid.v) + 1e-3 * np.random.default_rng(5).standard_normal(nlp.n_variables)
     out = nlp.evaluate(x, True)
     rows, cols = nlp.jacobian_structure()
     assert len(set(zip(rows.tolist(), cols.tolist()))) == rows.size
@@ -188,9 +192,8 @@ def test_radau_transcription_jacobian_matches_central_differences():
 
 def test_radau_transcription_agrees_with_radau_shooting(radau_solution):
     """DT with 80 Radau steps and DMS with 80 intervals of one Radau step discretize alike; they differ by
-    DT's output rate condition at t0 and the NLP tolerance (measured: β within 2.9e-5 of a 0.151 rad
-    peak, inputs within 3e-4 of their peaks), and both track to 9.2e-7 m, where generalized-α DT at the
-    same 80 steps tracks to 1.6e-3 m."""
+    DT's output rate condition at t0 (measured: β within 2.9e-5 of a 0.151 rad peak, inputs within 1.1e-3
+    of their peaks), and both track to 9.2e-7 m."""
     problem = cart_three_arms_problem()
     dt = umdms.solve_dt(problem, N=80, integrator="radau-iia", progress=False)
     assert dt.success and dt.settings["integrator"] == "radau-iia"

@@ -12,8 +12,9 @@ using namespace umdms;
 using namespace pybind11::literals;
 
 void bind_transcription(py::module_& m) {
-  py::class_<TranscriptionNLP> cls(m, "TranscriptionNLP", "Direct transcription NLP: generalized-alpha formulas and "
-                                                      "eqs. (1-3) at every step as constraints.");
+  py::class_<TranscriptionNLP> cls(m, "TranscriptionNLP", "Direct transcription NLP: the generalized-alpha formulas "
+                                                      "(or Radau IIA's stage equations) and eqs. (1-3) at every "
+                                                      "step as constraints.");
   bind::bind_nlp_common(cls);
   cls.def(py::init([](std::shared_ptr<Model> model, const TranscriptionSettings& settings, const Mat& y_d,
                        const py::list& terms, const std::optional<Vec>& ydot_d0) {

@@ -175,6 +175,7 @@ void TranscriptionNLP::evaluate_radau(const Eigen::Ref<const Vec>& x, Eigen::Ref
   const Index stage_block = (st - 1) * r_ + st * m_;  // step K's, fixed to zero
   c.segment(R, stage_block) = z(K_, oQ, stage_block);
   identity(R, K_ * nz_ + oQ, stage_block, 1.0);
+  if (R + stage_block != n_c_) throw std::logic_error("Radau transcription: the rows written differ from n_c");
 }
 
 void TranscriptionNLP::evaluate(const Eigen::Ref<const Vec>& x, Eigen::Ref<Vec> c, Eigen::Ref<Vec> jac, double& f,
