@@ -157,6 +157,20 @@ IntegrationReport& interrupted(IntegrationReport& rep, int n) {
   return rep;
 }
 
+// The end of a successful interval: its end state and, when asked for, its derivative.
+IntegrationReport& finish(const IntegratorWorkspace& ws, Eigen::Ref<Vec> q_end, Eigen::Ref<Vec> v_end, Mat* jac,
+                          IntegrationReport& rep) {
+  const Index r = ws.state.q.size();
+  q_end = ws.state.q;
+  v_end = ws.state.v;
+  if (jac) {
+    jac->topRows(r) = ws.sens.dq;
+    jac->bottomRows(r) = ws.sens.dv;
+  }
+  rep.ok = true;
+  return rep;
+}
+
 // The Radau IIA interval from the consistent start in ws.state: no shift of the start (a step reads
 // q_n, v_n only; v̇, λ at t0 are the predictor's and the stored state's), so the derivative starts from
 // the identity on (q0, v0).
@@ -185,14 +199,7 @@ IntegrationReport radau_interval(const Model& model, IntegratorWorkspace& ws, co
     }
     store(ws.state, traj, n);
   }
-  q_end = ws.state.q;
-  v_end = ws.state.v;
-  if (jac) {
-    jac->topRows(r) = ws.sens.dq;
-    jac->bottomRows(r) = ws.sens.dv;
-  }
-  rep.ok = true;
-  return rep;
+  return finish(ws, q_end, v_end, jac, rep);
 }
 
 }  // namespace
@@ -202,7 +209,6 @@ IntegrationReport shooting_interval(const Model& model, IntegratorWorkspace& ws,
                                     const Eigen::Ref<const Vec>& v0, const Eigen::Ref<const Vec>& u0,
                                     const Eigen::Ref<const Vec>& u1, Eigen::Ref<Vec> q_end, Eigen::Ref<Vec> v_end,
                                     Mat* jac, StepStates* traj, const std::function<bool()>& keep_going) {
-  const Index r = model.nq();
   IntegrationReport rep;
   if (steps < 1) {
     rep.message = "a shooting interval needs steps >= 1";
@@ -228,14 +234,7 @@ IntegrationReport shooting_interval(const Model& model, IntegratorWorkspace& ws,
     if (jac && !step_sensitivity(model, ws.ga, set.scheme, set.h, w0, w1, ws.sens)) return singular_sensitivity(rep, n);
     store(ws.state, traj, n);
   }
-  q_end = ws.state.q;
-  v_end = ws.state.v;
-  if (jac) {
-    jac->topRows(r) = ws.sens.dq;
-    jac->bottomRows(r) = ws.sens.dv;
-  }
-  rep.ok = true;
-  return rep;
+  return finish(ws, q_end, v_end, jac, rep);
 }
 
 IntegrationReport simulate(const Model& model, IntegratorWorkspace& ws, const IntegrationSettings& set, double t0,

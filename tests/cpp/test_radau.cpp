@@ -5,22 +5,15 @@
 #include <string>
 
 #include "check.hpp"
+#include "models.hpp"
 #include "umdms/model_io.hpp"
 #include "umdms/radau.hpp"
 
 using namespace umdms;
+using umdms::test::initial;
+using umdms::test::model_of;
 
 namespace {
-
-Model model_of(const std::string& body) { return Model(model_from_text("umdms-model 1\n" + body + "end\n")); }
-
-StepState initial(const Model& model, Vec q, Vec v) {
-  StepState s;
-  s.q = std::move(q), s.v = std::move(v);
-  s.vdot = s.a = Vec::Zero(model.nq());
-  s.lambda = Vec::Zero(model.n_constraints());
-  return s;
-}
 
 bool integrate(const Model& model, int stages, double h, int n, StepState& s) {
   RadauWorkspace ws(model, stages);
