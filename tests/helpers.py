@@ -25,6 +25,22 @@ def rel_error(analytic: np.ndarray, reference: np.ndarray) -> float:
     return float(diff / scale) if scale > 0 else float(diff)
 
 
+def nlp_derivative_errors(nlp, x: np.ndarray) -> tuple[int, float, float, float]:
+    """At x, for an NLP of the core (evaluate, jacobian_structure, objective): (duplicate triplets, relative
+    error of the triplet Jacobian against central differences, the largest difference quotient outside
+    the pattern, relative error of the gradient)."""
+    out = nlp.evaluate(x, True)
+    rows, cols = nlp.jacobian_structure()
+    J = np.zeros((nlp.n_constraints, nlp.n_variables))
+    J[rows, cols] = out["jac"]
+    J_fd = central_jacobian(lambda xx: nlp.evaluate(xx, False)["c"], x, eps=1e-6)
+    outside = np.ones_like(J, dtype=bool)
+    outside[rows, cols] = False
+    g_fd = central_jacobian(lambda xx: np.array([nlp.objective(xx)[0]]), x, eps=1e-6)[0]
+    return (rows.size - len(set(zip(rows.tolist(), cols.tolist()))), rel_error(J, J_fd),
+            float(np.max(np.abs(J_fd[outside]))), rel_error(out["grad"], g_fd))
+
+
 def unreachable_task(problem):
     """The benchmark task with the end effector sent along a 3 m arc (the arms reach 2 m)."""
     import umdms

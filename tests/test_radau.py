@@ -162,7 +162,7 @@ def test_accuracy_request_with_radau_is_met_at_once_or_names_N():
 
 @pytest.mark.parametrize("stages", [1, 2, 3])
 def test_radau_transcription_jacobian_matches_central_differences(stages):
-    from helpers import central_jacobian, rel_error
+    from helpers import nlp_derivative_errors
     from umdms.shooting import rigid_motion
     from umdms.transcription import _radau_guess
     problem, N = cart_three_arms_problem(), 4
@@ -175,19 +175,10 @@ def test_radau_transcription_jacobian_matches_central_differences(stages):
     x = 0.3 * np.random.default_rng(5).standard_normal(nlp.n_variables)
     if stages == 3:  # near the guess too (its layout is solve_dt's)
         x = _radau_guess(problem, t, rigid, rigid.v) + 1e-3 * np.random.default_rng(5).standard_normal(nlp.n_variables)
-    out = nlp.evaluate(x, True)
-    rows, cols = nlp.jacobian_structure()
-    assert len(set(zip(rows.tolist(), cols.tolist()))) == rows.size
-    assert umdms._core.TranscriptionNLP.jacobian_nonzeros(problem.model.core, N, settings) == rows.size
-    J = np.zeros((nlp.n_constraints, nlp.n_variables))
-    J[rows, cols] = out["jac"]
-    J_fd = central_jacobian(lambda xx: nlp.evaluate(xx, False)["c"], x, eps=1e-6)
-    assert rel_error(J, J_fd) < 1e-7
-    mask = np.ones_like(J, dtype=bool)
-    mask[rows, cols] = False
-    assert np.max(np.abs(J_fd[mask])) < 1e-7  # the pattern misses no entry
-    g_fd = central_jacobian(lambda xx: np.array([nlp.objective(xx)[0]]), x, eps=1e-6)[0]
-    assert rel_error(out["grad"], g_fd) < 1e-6 and np.abs(out["grad"]).max() > 0
+    duplicates, jac_error, missed, grad_error = nlp_derivative_errors(nlp, x)
+    assert duplicates == 0 and jac_error < 1e-7 and missed < 1e-7  # the pattern misses no entry
+    assert umdms._core.TranscriptionNLP.jacobian_nonzeros(problem.model.core, N, settings) == nlp.n_nonzeros
+    assert grad_error < 1e-6 and np.abs(nlp.evaluate(x, False)["grad"]).max() > 0
 
 
 def test_radau_transcription_agrees_with_radau_shooting(radau_solution):

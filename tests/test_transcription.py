@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import umdms
-from helpers import central_jacobian, rel_error, unreachable_task
+from helpers import nlp_derivative_errors, unreachable_task
 from umdms import _core
 from umdms.examples import cart_three_arms_problem
 from umdms.shooting import rigid_motion
@@ -27,18 +27,9 @@ def small_dt(N=6):
 def test_dt_jacobian_and_gradient_match_central_differences():
     nlp, x0 = small_dt()
     x = x0 + 1e-3 * np.random.default_rng(5).standard_normal(x0.size)
-    out = nlp.evaluate(x, True)
-    rows, cols = nlp.jacobian_structure()
-    assert len(set(zip(rows.tolist(), cols.tolist()))) == rows.size
-    J = np.zeros((nlp.n_constraints, nlp.n_variables))
-    J[rows, cols] = out["jac"]
-    J_fd = central_jacobian(lambda xx: nlp.evaluate(xx, False)["c"], x, eps=1e-6)
-    assert rel_error(J, J_fd) < 1e-6
-    mask = np.ones_like(J, dtype=bool)
-    mask[rows, cols] = False
-    assert np.max(np.abs(J_fd[mask])) < 1e-7  # the discovered pattern misses no entry
-    g_fd = central_jacobian(lambda xx: np.array([nlp.objective(xx)[0]]), x, eps=1e-6)[0]
-    assert rel_error(out["grad"], g_fd) < 1e-6
+    duplicates, jac_error, missed, grad_error = nlp_derivative_errors(nlp, x)
+    assert duplicates == 0 and jac_error < 1e-6 and grad_error < 1e-6
+    assert missed < 1e-7  # the discovered pattern misses no entry
 
 
 def test_dt_agrees_with_dms_on_the_same_time_grid():

@@ -19,11 +19,17 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ExtrapolatedNLP", "INTEGRATORS"]
+__all__ = ["ExtrapolatedNLP", "INTEGRATORS", "core_method"]
 
 # solve_dms(integrator=...): "generalized-alpha" (the paper's), "extrapolated" (this module), "radau-iia"
 # (the 3-stage Radau IIA steps of cpp/include/umdms/radau.hpp)
 INTEGRATORS = ("generalized-alpha", "extrapolated", "radau-iia")
+
+
+def core_method(integrator: str) -> str:
+    """The core's step scheme (ShootingSettings.method, TranscriptionSettings.method) of an integrator:
+    the extrapolation combines generalized-α interval maps."""
+    return "radau-iia" if integrator == "radau-iia" else "generalized-alpha"
 
 
 class ExtrapolatedNLP:

@@ -34,7 +34,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from . import _core
-from ._extrapolation import ExtrapolatedNLP
+from ._extrapolation import ExtrapolatedNLP, core_method
 from .problem import InverseDynamicsProblem
 from .shooting import node_and_step_values, rigid_motion
 from .solution import Solution
@@ -117,7 +117,7 @@ def solve(problem: InverseDynamicsProblem, N: int, M: int, rho: float, tol: floa
     Y_nodes = problem.trajectory(t_nodes)
     def shooting_nlp(steps: int) -> Any:
         settings = _core.ShootingSettings(N=N, M=steps, t0=problem.t0, tf=problem.tf, rho_inf=rho, threads=threads,
-                                          method="radau-iia" if integrator == "radau-iia" else "generalized-alpha",
+                                          method=core_method(integrator),
                                           newton=_core.NewtonSettings(tol=newton_tol, max_iter=newton_max_iter))
         return _core.ShootingNLP(model.core, settings, Y_nodes, [])
 

@@ -17,6 +17,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from . import _core, _sqp
+from ._extrapolation import core_method
 from ._checks import INT32_MAX, finite_number, memory_limit, positive_int
 from ._io import check_writable
 from ._ipopt_options import STATUS, check_value
@@ -208,8 +209,8 @@ def shooting_memory(model: Any, N: int, M: int, integrator: str = "generalized-a
     a row group per node), and the solution's dense arrays per step (t, q, v, a, λ, u, y). ``integrator``:
     solve_dms's (Radau IIA's workspaces hold its stage system)."""
     r, m, s, ny = model.nq, model.n_constraints, model.n_inputs, model.n_outputs
-    method = "radau-iia" if integrator == "radau-iia" else "generalized-alpha"
-    core = (_core.ShootingNLP.memory_bytes(model.core, _core.ShootingSettings(N=N, M=M, method=method))
+    settings = _core.ShootingSettings(N=N, M=M, method=core_method(integrator))
+    core = (_core.ShootingNLP.memory_bytes(model.core, settings)
             + _core.step_states_bytes(model.core, N * M))
     small = _core.ShootingNLP(model.core, _core.ShootingSettings(N=4, M=1), np.zeros((5, ny)), [])
     solver = _solver_memory(N + 1, _kkt_group(small), _core.ShootingNLP.jacobian_nonzeros(model.core, N))
@@ -221,7 +222,7 @@ def transcription_memory(model: Any, K: int, integrator: str = "generalized-alph
     the NLP solver's share (:func:`_solver_memory`, a row group per step), and the solution's arrays per
     step. ``integrator``: solve_dt's."""
     ny = model.n_outputs
-    scheme = _core.TranscriptionSettings(K=K, method="radau-iia" if integrator == "radau-iia" else "generalized-alpha")
+    scheme = _core.TranscriptionSettings(K=K, method=core_method(integrator))
     small_settings = _core.TranscriptionSettings(K=4, method=scheme.method)
     small = _core.TranscriptionNLP(model.core, small_settings, np.zeros((5, ny)), [], np.zeros(ny))
     width = small.variables_per_step
@@ -240,7 +241,7 @@ def check_size(model: Any, N: Any, M: Any, method: str = "DMS", width: Optional[
     if width is None:
         nx, nnz = 2 * model.nq + model.n_inputs, _core.ShootingNLP.jacobian_nonzeros(model.core, N)
     else:
-        scheme = _core.TranscriptionSettings(method="radau-iia" if integrator == "radau-iia" else "generalized-alpha")
+        scheme = _core.TranscriptionSettings(method=core_method(integrator))
         nx, nnz = width, _core.TranscriptionNLP.jacobian_nonzeros(model.core, N, scheme)
     if (N + 1) * nx > INT32_MAX or N * M > INT32_MAX or nnz > INT32_MAX:
         raise ValueError(f"N = {N}, M = {M}: the NLP's {(N + 1) * nx} variables, {nnz} Jacobian entries and "

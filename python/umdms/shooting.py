@@ -13,7 +13,7 @@ from ._checks import available_cores, finite_number, flag, newton_iterations, th
 from .integrator import check_constraint_rank, check_equilibrium_path
 from .nlp import (DEFAULT_IPOPT_OPTIONS, HESSIANS, NLP_SOLVERS, check_size, check_solver_args,  # noqa: F401
                   nlp_solution, resolve_hessian, resolve_nlp_solver, run_nlp, shooting_memory)
-from ._extrapolation import INTEGRATORS, ExtrapolatedNLP
+from ._extrapolation import INTEGRATORS, ExtrapolatedNLP, core_method
 
 # The order that solve_dms(accuracy=...) assumes of each integrator's tracking error: Radau IIA's is that
 # of its velocities (3), the lower of the two orders its interval map propagates (positions: 5).
@@ -209,7 +209,7 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
 
     def shooting_nlp(steps: int) -> Any:
         settings = _core.ShootingSettings(N=N, M=steps, t0=problem.t0, tf=problem.tf, rho_inf=rho, threads=threads,
-                                          method="radau-iia" if integrator == "radau-iia" else "generalized-alpha",
+                                          method=core_method(integrator),
                                           newton=_core.NewtonSettings(tol=newton_tol, max_iter=newton_max_iter))
         return _core.ShootingNLP(model.core, settings, Y_nodes, terms)
 
