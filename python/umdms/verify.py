@@ -51,7 +51,8 @@ class VerifyReport:
     largest output mismatch among them; ``solve_step_error``: max ‖y‖∞ difference between an open-loop
     replay at the solve's own step and scheme (generalized-α or Radau IIA) and the finest one (the global
     error of integrating at that step, which is what the tracking error is made of where the solve
-    converged; NaN for an extrapolated solve, whose scheme no single replay reproduces); ``t``, ``y`` (the replay on
+    converged; NaN for an extrapolated solve, whose scheme no single replay reproduces); ``method``: the
+    replay's scheme; ``t``, ``y`` (the replay on
     the solution's grid) and ``y_desired``.
     """
 
@@ -93,8 +94,9 @@ def _replay(sol: Any, h: float, rho: float, newton: dict[str, Any], method: str 
 # The replay's schemes and the order its Richardson estimate assumes: Radau IIA's velocities are third
 # order (its positions fifth), so |y_h − y_{h/2}|/7 is the conservative estimate.
 REPLAY_ORDERS = {"radau-iia": 3, "generalized-alpha": 2}
-# The first replay's step h/2^k of the solve's: Radau IIA at h/2 is already 30–100 times more accurate
-# than a generalized-α solve at h (docs/validation.md §2.1) and not the solve's own step.
+# The first replay's step h/2^k of the solve's: Radau IIA from h/2 on is far more accurate than the solves
+# it checks (its own error 1e-10 … 2e-8 against tracking errors of 5e-7 … 3e-3 on the benchmarks,
+# docs/validation.md §2.4), and h/2 is not the solve's own step.
 FIRST_REFINEMENT = {"radau-iia": 1, "generalized-alpha": 2}
 REPLAY_NEWTON_TOL = 1e-14
 
@@ -105,10 +107,11 @@ def verify(sol: Any, trajectory: Any = None, *, first_refinement: Optional[int] 
     """The report of the module's docstring for ``sol`` (a :class:`umdms.Solution` of DMS, DT or stable
     inversion). ``trajectory``: the y_d of the solve; by default the one the solve kept (a Solution
     loaded from a file has none: pass it). The replay starts at step h/2^first_refinement (default 1 for
-    Radau IIA, 2 for generalized-α) and halves it up to ``max_refinements`` times in all. ``newton_tol``, ``newton_max_iter``: the replay's Newton
-    (default the solve's, at most 1e-14 and at least 50 iterations). ``method``: the replay's scheme, "radau-iia" (3 stages, default) or
-    "generalized-alpha" (at ρ∞ of the solve). Raises ValueError for a solution without nodes or trajectory, and
-    :class:`umdms.IntegrationError` where the replay cannot be integrated (the inputs drive the model
+    Radau IIA, 2 for generalized-α) and halves it up to ``max_refinements`` times in all.
+    ``newton_tol``, ``newton_max_iter``: the replay's Newton (default the solve's, at most 1e-14 and at
+    least 50 iterations). ``method``: the replay's scheme, "radau-iia" (3 stages, default) or
+    "generalized-alpha" (at ρ∞ of the solve). Raises ValueError for a solution without nodes or
+    trajectory, and :class:`umdms.IntegrationError` where the replay cannot be integrated (the inputs drive the model
     where the integrator fails)."""
     trajectory = trajectory if trajectory is not None else getattr(sol, "trajectory", None)
     if trajectory is None:
