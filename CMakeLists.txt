@@ -39,7 +39,8 @@ set(UMDMS_CORE_SOURCES
   cpp/src/integrator.cpp
   cpp/src/shooting.cpp
   cpp/src/transcription.cpp
-  cpp/src/equality_kkt.cpp)
+  cpp/src/equality_kkt.cpp
+  cpp/src/equality_kkt_qr.cpp)
 set(UMDMS_BINDING_SOURCES
   cpp/bindings/module.cpp
   cpp/bindings/bind_settings.cpp

@@ -203,7 +203,7 @@ kkt = _core.EqualityKKT(nlp.n_constraints, nlp.n_variables, rows, cols)
 assert kkt.factorize(out["jac"])
 grown = resident() - before
 sizes = kkt.group_sizes
-print(grown, _core.EqualityKKT.factor_bytes(len(sizes), max(sizes), kkt.max_dense_columns), int(kkt.extended))
+print(grown, _core.EqualityKKT.factor_bytes(len(sizes), max(sizes), kkt.max_dense_columns), int(kkt.orthogonal))
 """
 
 
@@ -211,5 +211,5 @@ def test_the_kkt_factor_count_bounds_what_factorizing_allocates(tmp_path):
     """EqualityKKT.factor_bytes (groups × their largest rows and dense columns, double and extended
     factor) bounds the resident memory that building and factorizing the benchmark's KKT system adds,
     and not by an order of magnitude (measured 21.4 MB against 72.0 MB at N = 400, double factor)."""
-    measured, bound, extended = _measure(tmp_path, _KKT_GROWTH, 400)
-    assert measured <= bound and measured >= (0.5 if extended else 0.2) * bound, (measured, bound, extended)
+    measured, bound, orthogonal = _measure(tmp_path, _KKT_GROWTH, 400)
+    assert measured <= bound and measured >= (0.5 if orthogonal else 0.2) * bound, (measured, bound, orthogonal)

@@ -51,13 +51,15 @@ def lbfgs_pairs(n, k, rng):
     return sigma, W, C_inv
 
 
+@pytest.mark.parametrize("factorization", ["cholesky", "qr"])
 @pytest.mark.parametrize("k, dense_row", [(0, False), (3, False), (3, True)])
-def test_kkt_solve_matches_a_dense_solve(k, dense_row):
+def test_kkt_solve_matches_a_dense_solve(k, dense_row, factorization):
     m, n = 38, 55
     rows, cols, vals = banded_jacobian(m, n, RNG, dense_row)
     kkt = _core.EqualityKKT(m, n, rows, cols, 2)
+    kkt.factorization = factorization
     assert sum(kkt.group_sizes) == m and (len(kkt.group_sizes) <= 2) == dense_row  # a dense row couples all
-    assert kkt.factorize(vals)
+    assert kkt.factorize(vals) and kkt.orthogonal == (factorization == "qr")
     sigma, W, C_inv = lbfgs_pairs(n, k, RNG) if k else (2.5, np.zeros((n, 0)), np.zeros((0, 0)))
     assert kkt.set_hessian(sigma, W, C_inv)
     J = dense(m, n, rows, cols, vals)
@@ -72,11 +74,13 @@ def test_kkt_solve_matches_a_dense_solve(k, dense_row):
     assert np.allclose(kkt.multiply_transpose(r2[:, 0]), J.T @ r2[:, 0], rtol=1e-13, atol=1e-13)
 
 
+@pytest.mark.parametrize("factorization", ["cholesky", "qr"])
 @pytest.mark.parametrize("m", [1, 2, 3, 4, 5, 8, 9, 12, 13, 160, 163])
-def test_the_twisted_factorization_matches_a_dense_solve_and_any_thread_count(m):
+def test_the_twisted_factorization_matches_a_dense_solve_and_any_thread_count(m, factorization):
     """Every split of the groups into the two chains and the middle one (1 to 41 groups, odd and even),
-    against a dense solve; and 1, 2, 3 threads give the same bits (the twisted order and the parity
-    loops do not depend on the thread count)."""
+    against a dense solve, for both factorizations (the QR's panels also meet columns without entries
+    here); and 1, 2, 3 threads give the same bits (the twisted order and the parity loops do not depend
+    on the thread count)."""
     n = m + 2 * (m // 4) + 3
     rows, cols, vals = banded_jacobian(m, n, RNG)
     J = dense(m, n, rows, cols, vals)
@@ -87,6 +91,7 @@ def test_the_twisted_factorization_matches_a_dense_solve_and_any_thread_count(m)
     results = []
     for threads in (1, 2, 3):
         kkt = _core.EqualityKKT(m, n, rows, cols, threads)
+        kkt.factorization = factorization
         assert sum(kkt.group_sizes) == m and (m < 160 or len(kkt.group_sizes) >= 16)  # the parallel loops run
         assert kkt.factorize(vals) and kkt.set_hessian(sigma, W, C_inv)
         a, b, error = kkt.solve(r1, r2, 5)
@@ -114,20 +119,22 @@ def test_a_rank_deficient_jacobian_is_reported():
     J[5] = J[4]  # two equal rows (same pattern: rows 4 and 5 share a block)
     r, c = np.nonzero(J)
     kkt = _core.EqualityKKT(m, n, r.astype(np.int32), c.astype(np.int32))
-    assert not kkt.factorize(J[r, c])
+    assert not kkt.factorize(J[r, c])  # the Cholesky, then the QR
+    kkt.factorization = "qr"
+    assert not kkt.factorize(J[r, c]) and kkt.min_pivot < 1e-12
     with pytest.raises(ValueError, match="values must have length"):  # not a read past the end
         kkt.factorize(J[r, c][:-1])
     with pytest.raises(ValueError, match="outside"):
         _core.EqualityKKT(m, n, np.array([m], np.int32), np.array([0], np.int32))
 
 
-@pytest.mark.skipif(np.finfo(np.longdouble).nmant != 63, reason="no 80-bit long double on this platform")
-def test_an_ill_conditioned_jacobian_is_solved_in_extended_precision_where_double_stalls():
-    """Two rows 3e-8 apart: cond(J Jᵀ) ~ 1e15. The double factor is refused (a pivot below 1e-8), or kept
-    until its refinement stalls above 1e-10, or good enough; each way the refined solve ends backward
-    stable: ‖r − Kx‖ / (‖K‖‖x‖ + ‖r‖) at rounding level, checked with numpy (forward errors mean little
-    at cond(K) ~ 1e15), and its own error measure below 1e-12. After an extended solve the next
-    factorization starts in extended precision. The seeds cover all three ways."""
+def test_an_ill_conditioned_jacobian_is_solved_by_the_qr_where_the_cholesky_stalls():
+    """Two rows 3e-8 apart: cond(J Jᵀ) ~ 1e15. The Cholesky of J Jᵀ is refused (a pivot below 1e-8), or
+    kept until its refinement stalls above 1e-10, or good enough; each way the refined solve ends
+    backward stable: ‖r − Kx‖ / (‖K‖‖x‖ + ‖r‖) at rounding level, checked with numpy (forward errors mean
+    little at cond(K) ~ 1e15), and its own error measure below 1e-12. After a solve on the QR the next
+    factorization starts there. The seeds cover all three ways. The QR alone is backward stable without
+    refinement."""
     m, n = 24, 40
     ways = set()
     for seed in range(1, 9):
@@ -136,20 +143,52 @@ def test_an_ill_conditioned_jacobian_is_solved_in_extended_precision_where_doubl
         J = dense(m, n, rows, cols, vals)
         J[5] = J[4] + 3e-8 * np.where(J[4] != 0, rng.normal(size=n), 0.0)
         r, c = np.nonzero(J)
-        kkt = _core.EqualityKKT(m, n, r.astype(np.int32), c.astype(np.int32))
-        assert kkt.factorize(J[r, c]) and kkt.min_pivot < 1e-7
-        factored_extended = kkt.extended
-        assert kkt.set_hessian(1.5, np.zeros((n, 0)), np.zeros((0, 0)))
-        rhs = rng.normal(size=(n + m, 1))
-        a, b, error = kkt.solve(rhs[:n], rhs[n:], 10)
-        ways.add((factored_extended, kkt.extended))
         K = np.block([[1.5 * np.eye(n), J.T], [J, np.zeros((m, m))]])
-        x = np.vstack([a, b])
-        backward = np.max(np.abs(rhs - K @ x)) / (np.linalg.norm(K, np.inf) * np.max(np.abs(x)) + np.max(np.abs(rhs)))
-        assert error < 1e-12 and backward < 1e-15
-        if kkt.extended:
-            assert kkt.factorize(J[r, c]) and kkt.extended
+        rhs = rng.normal(size=(n + m, 1))
+
+        def backward(kkt, refine):
+            assert kkt.set_hessian(1.5, np.zeros((n, 0)), np.zeros((0, 0)))
+            a, b, error = kkt.solve(rhs[:n], rhs[n:], refine)
+            x = np.vstack([a, b])
+            return error, np.max(np.abs(rhs - K @ x)) / (np.linalg.norm(K, np.inf) * np.max(np.abs(x))
+                                                        + np.max(np.abs(rhs)))
+
+        kkt = _core.EqualityKKT(m, n, r.astype(np.int32), c.astype(np.int32))
+        assert kkt.factorization == "automatic"
+        assert kkt.factorize(J[r, c]) and kkt.min_pivot < 1e-7
+        factored_qr = kkt.orthogonal
+        error, numpy_error = backward(kkt, 10)
+        ways.add((factored_qr, kkt.orthogonal))
+        assert error < 1e-12 and numpy_error < 1e-15
+        if kkt.orthogonal:
+            assert kkt.factorize(J[r, c]) and kkt.orthogonal
+        qr = _core.EqualityKKT(m, n, r.astype(np.int32), c.astype(np.int32))
+        qr.factorization = "qr"
+        assert qr.factorize(J[r, c]) and qr.orthogonal
+        error, numpy_error = backward(qr, 0)
+        assert error < 1e-14 and numpy_error < 1e-15
     assert ways == {(True, True), (False, True), (False, False)}
+
+
+def test_the_factorization_setting_is_checked_and_the_cholesky_alone_fails_where_the_qr_solves():
+    """cond(J) ~ 1e11: past what J Jᵀ holds in double. The Cholesky alone refuses it or stalls above a
+    backward error of 1e-10; the QR solves it backward stably with a pivot |R_ii| near 1e-11."""
+    m, n = 24, 40
+    rows, cols, vals = banded_jacobian(m, n, np.random.default_rng(3))
+    J = dense(m, n, rows, cols, vals)
+    J[5] = J[4] + 1e-11 * np.where(J[4] != 0, np.random.default_rng(4).normal(size=n), 0.0)
+    r, c = np.nonzero(J)
+    rhs = np.random.default_rng(5).normal(size=(n + m, 1))
+    kkt = _core.EqualityKKT(m, n, r.astype(np.int32), c.astype(np.int32))
+    with pytest.raises(ValueError, match="factorization must be"):
+        kkt.factorization = "lu"
+    kkt.factorization = "cholesky"
+    if kkt.factorize(J[r, c]):
+        assert kkt.set_hessian(1.0, np.zeros((n, 0)), np.zeros((0, 0)))
+        assert kkt.solve(rhs[:n], rhs[n:], 10)[2] > 1e-10 and not kkt.orthogonal
+    kkt.factorization = "automatic"
+    assert kkt.factorize(J[r, c]) and kkt.set_hessian(1.0, np.zeros((n, 0)), np.zeros((0, 0)))
+    assert kkt.solve(rhs[:n], rhs[n:], 10)[2] < 1e-14 and kkt.orthogonal and 1e-12 < kkt.min_pivot < 1e-10
 
 
 def test_the_benchmark_kkt_groups_are_the_shooting_nodes():

@@ -4,6 +4,8 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <string>
+
 #include "checks.hpp"
 #include "umdms/equality_kkt.hpp"
 
@@ -17,7 +19,8 @@ using IntVec = Eigen::Matrix<int, Eigen::Dynamic, 1>;
 void bind_equality_kkt(py::module_& m) {
   py::class_<EqualityKKT>(m, "EqualityKKT",
                           "KKT system [B J^T; J 0] of an equality-constrained SQP step, B = sigma I - W C W^T "
-                          "(compact L-BFGS); block-tridiagonal Cholesky of the row-scaled J J^T, Woodbury, refinement.")
+                          "(compact L-BFGS); block-tridiagonal Cholesky of the row-scaled J J^T or block QR of J^T, "
+                          "Woodbury, refinement.")
       .def(py::init([](Eigen::Index m, Eigen::Index n, const Eigen::Ref<const IntVec>& rows,
                        const Eigen::Ref<const IntVec>& cols, int threads) {
              if (rows.size() != cols.size()) throw std::invalid_argument("rows and cols must have the same length");
@@ -28,15 +31,32 @@ void bind_equality_kkt(py::module_& m) {
            "J's sparsity: m x n, triplet rows/cols (nnz); threads for the block products of factorize.")
       .def_static("factor_bytes", &EqualityKKT::factor_bytes, "groups"_a, "rows"_a, "dense_columns"_a,
                   "Heap bytes of the factor for groups of at most `rows` rows and `dense_columns` dense columns "
-                  "(double and extended precision).")
+                  "(the Cholesky of J J^T and the QR of J^T).")
       .def_property_readonly("n_variables", &EqualityKKT::n_variables)
       .def_property_readonly("n_constraints", &EqualityKKT::n_constraints)
       .def_property_readonly("n_nonzeros", &EqualityKKT::n_nonzeros)
       .def_property_readonly("group_sizes", &EqualityKKT::group_sizes, "Rows per block of the block-tridiagonal J J^T.")
-      .def_property_readonly("extended", &EqualityKKT::extended,
-                             "Whether the last factorization needed extended precision.")
+      .def_property_readonly("orthogonal", &EqualityKKT::orthogonal,
+                             "Whether the last factorization is the QR of the scaled J^T (not the Cholesky of J J^T).")
+      .def_property(
+          "factorization",
+          [](const EqualityKKT& k) {
+            switch (k.factorization()) {
+              case EqualityKKT::Factorization::kCholesky: return std::string("cholesky");
+              case EqualityKKT::Factorization::kQR: return std::string("qr");
+              default: return std::string("automatic");
+            }
+          },
+          [](EqualityKKT& k, const std::string& f) {
+            if (f == "automatic") k.set_factorization(EqualityKKT::Factorization::kAutomatic);
+            else if (f == "cholesky") k.set_factorization(EqualityKKT::Factorization::kCholesky);
+            else if (f == "qr") k.set_factorization(EqualityKKT::Factorization::kQR);
+            else throw std::invalid_argument("factorization must be 'automatic', 'cholesky' or 'qr', not '" + f + "'");
+          },
+          "How factorize() factors: 'automatic' (the Cholesky of J J^T, the QR of J^T where it falls short), "
+          "'cholesky' or 'qr' alone.")
       .def_property_readonly("min_pivot", &EqualityKKT::min_pivot,
-                             "Smallest Cholesky pivot of the last factorization (S has a unit diagonal).")
+                             "Smallest pivot of the last factorization (Cholesky of the unit-diagonal S, or |R_ii|).")
       .def_property_readonly("max_dense_columns", &EqualityKKT::max_dense_columns, "Most dense columns of a row group.")
       .def(
           "factorize",

@@ -11,8 +11,9 @@ std::size_t EqualityKKT::factor_bytes(Index groups, Index rows, Index dense_colu
   const std::size_t g = static_cast<std::size_t>(std::max<Index>(groups, 0));
   const std::size_t r = static_cast<std::size_t>(std::max<Index>(rows, 0));
   const std::size_t c = static_cast<std::size_t>(std::max<Index>(dense_columns, 0));
-  const std::size_t blocks = 2 * r * r;  // A and off of one BlockFactor
-  return g * (r * c * sizeof(double) + blocks * (sizeof(double) + sizeof(Extended)));
+  const std::size_t cholesky = 2 * r * r;       // A and off of one BlockFactor
+  const std::size_t qr = (c + r) * r + r * r + r;  // the panel, R to the neighbour, the Householder scalars
+  return g * (r * c + cholesky + qr) * sizeof(double);
 }
 
 EqualityKKT::EqualityKKT(Index m, Index n, const std::vector<int>& rows, const std::vector<int>& cols, int threads)
@@ -118,6 +119,7 @@ EqualityKKT::EqualityKKT(Index m, Index n, const std::vector<int>& rows, const s
     }
   }
   d_.setOnes(m);
+  build_panels();
 }
 
 std::vector<EqualityKKT::Index> EqualityKKT::group_sizes() const {
@@ -160,70 +162,37 @@ bool EqualityKKT::assemble(const double* values) {
   return ok;
 }
 
-template <class T>
-std::vector<EqualityKKT::BlockFactor<T>>& EqualityKKT::factors() {
-  if constexpr (std::is_same_v<T, double>) return factor_d_;
-  else return factor_x_;
-}
-
-template <class T>
-const std::vector<EqualityKKT::BlockFactor<T>>& EqualityKKT::factors() const {
-  if constexpr (std::is_same_v<T, double>) return factor_d_;
-  else return factor_x_;
-}
-
-namespace {
-
-// D itself in double; else a copy in T, held by `own`.
-template <class T>
-const Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>& cast_blocks(const Eigen::MatrixXd& D,
-                                                                    Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>& own) {
-  if constexpr (std::is_same_v<T, double>) {
-    return D;
-  } else {
-    own = D.template cast<T>();
-    return own;
-  }
-}
-
-}  // namespace
-
-template <class T>
-bool EqualityKKT::factor(double min_allowed) {
-  using M = typename BlockFactor<T>::M;
-  auto& F = factors<T>();
+bool EqualityKKT::factor_cholesky(double min_allowed) {
+  auto& F = factor_;
   F.resize(groups_.size());
   const Index n_groups = static_cast<Index>(groups_.size());
-  // S's blocks, per group independent of the others (parallel), in T: the products are exact there.
+  // S's blocks, per group independent of the others (parallel).
 #if defined(UMDMS_HAVE_OPENMP)
 #pragma omp parallel for num_threads(threads_) schedule(static)
 #endif
   for (Index j = 0; j < n_groups; ++j) {
     const Group& g = groups_[j];
-    BlockFactor<T>& f = F[j];
-    M own_g, own_h;
-    // In double the blocks are used as they are; in extended precision they are cast once per group.
-    const auto& D = cast_blocks<T>(g.D, own_g);
+    BlockFactor& f = F[j];
+    const Mat& D = g.D;
     f.A.setZero(g.rows, g.rows);
     f.A.template selfadjointView<Eigen::Lower>().rankUpdate(D);
-    for (const Single& s : g.singles) f.A(s.row, s.row) += T(s.value) * T(s.value);
+    for (const Single& s : g.singles) f.A(s.row, s.row) += s.value * s.value;
     if (j + 1 == n_groups) continue;
     const Group& h = groups_[j + 1];
-    const auto& Dh = cast_blocks<T>(h.D, own_h);
+    const Mat& Dh = h.D;
     f.off.setZero(h.rows, g.rows);
     if (!g.dd_g.empty()) f.off.noalias() += Dh(Eigen::all, g.dd_h) * D(Eigen::all, g.dd_g).transpose();
-    for (const auto& [p, q] : g.sd) f.off.col(g.singles[p].row) += T(g.singles[p].value) * Dh.col(q);
-    for (const auto& [p, q] : g.ds) f.off.row(h.singles[q].row) += T(h.singles[q].value) * D.col(p).transpose();
-    for (const auto& [p, q] : g.ss)
-      f.off(h.singles[q].row, g.singles[p].row) += T(h.singles[q].value) * T(g.singles[p].value);
+    for (const auto& [p, q] : g.sd) f.off.col(g.singles[p].row) += g.singles[p].value * Dh.col(q);
+    for (const auto& [p, q] : g.ds) f.off.row(h.singles[q].row) += h.singles[q].value * D.col(p).transpose();
+    for (const auto& [p, q] : g.ss) f.off(h.singles[q].row, g.singles[p].row) += h.singles[q].value * g.singles[p].value;
   }
   // The twisted block Cholesky (see the header): the chain above mid top-down, the one below it
   // bottom-up, one thread each, then mid. Each chain keeps its own smallest pivot.
   const Index mid = n_groups / 2;
   bool ok_upper = true, ok_lower = true;
   double pivot_upper = 1.0, pivot_lower = 1.0;
-  auto pivot = [&](BlockFactor<T>& f, double& p) {  // A's lower triangle becomes L, in place
-    Eigen::LLT<Eigen::Ref<M>> llt(f.A);
+  auto pivot = [&](BlockFactor& f, double& p) {  // A's lower triangle becomes L, in place
+    Eigen::LLT<Eigen::Ref<Mat>> llt(f.A);
     if (llt.info() != Eigen::Success) return false;
     p = std::min(p, static_cast<double>(f.A.diagonal().minCoeff()));
     return p > min_allowed;
@@ -236,7 +205,7 @@ bool EqualityKKT::factor(double min_allowed) {
 #pragma omp section
 #endif
     for (Index j = 0; j < mid && ok_upper; ++j) {  // off_j becomes off_j L_j⁻ᵀ
-      if (j > 0) F[j].A.template selfadjointView<Eigen::Lower>().rankUpdate(F[j - 1].off, T(-1));
+      if (j > 0) F[j].A.template selfadjointView<Eigen::Lower>().rankUpdate(F[j - 1].off, -1.0);
       if (!(ok_upper = pivot(F[j], pivot_upper))) break;
       F[j].A.template triangularView<Eigen::Lower>().adjoint().template solveInPlace<Eigen::OnTheRight>(F[j].off);
     }
@@ -245,16 +214,16 @@ bool EqualityKKT::factor(double min_allowed) {
 #endif
     for (Index j = n_groups - 1; j > mid && ok_lower; --j) {  // off_{j−1} becomes L_j⁻¹ off_{j−1}
       if (j + 1 < n_groups)
-        F[j].A.template selfadjointView<Eigen::Lower>().rankUpdate(F[j].off.transpose(), T(-1));
+        F[j].A.template selfadjointView<Eigen::Lower>().rankUpdate(F[j].off.transpose(), -1.0);
       if (!(ok_lower = pivot(F[j], pivot_lower))) break;
       F[j].A.template triangularView<Eigen::Lower>().solveInPlace(F[j - 1].off);
     }
   }
   min_pivot_ = std::min(pivot_upper, pivot_lower);
   if (!ok_upper || !ok_lower) return false;
-  BlockFactor<T>& f = F[mid];
-  if (mid > 0) f.A.template selfadjointView<Eigen::Lower>().rankUpdate(F[mid - 1].off, T(-1));
-  if (mid + 1 < n_groups) f.A.template selfadjointView<Eigen::Lower>().rankUpdate(f.off.transpose(), T(-1));
+  BlockFactor& f = F[mid];
+  if (mid > 0) f.A.template selfadjointView<Eigen::Lower>().rankUpdate(F[mid - 1].off, -1.0);
+  if (mid + 1 < n_groups) f.A.template selfadjointView<Eigen::Lower>().rankUpdate(f.off.transpose(), -1.0);
   const bool ok = pivot(f, min_pivot_);
   return ok;
 }
@@ -263,18 +232,16 @@ bool EqualityKKT::factorize(const double* values) {
   factored_ = false;
   min_pivot_ = 0.0;
   if (!assemble(values)) return false;
-  // S has a unit diagonal, so a pivot p means cond(S) ≥ 1/p². Double is refused at p = 1e-8 (cond 1e16:
-  // no digit left); below that, whether double suffices is for the refinement of solve() to find out
-  // (upgrade_to_extended). Extended is refused at 10 √ε (cond 1e-2/ε), a decade above the pivots of an
-  // exactly singular S (~√ε).
-  // Once a solve needed extended precision, the next factorizations (J changes little between SQP
-  // iterations) go there directly.
-  const bool try_double = !extended_ || std::is_same_v<Extended, double>;
-  extended_ = false;
-  if (!try_double || !factor<double>(1e-8)) {
-    if constexpr (std::is_same_v<Extended, double>) return false;
-    extended_ = true;
-    if (!factor<Extended>(extended_min_pivot())) return false;
+  // S has a unit diagonal, so a pivot p means cond(S) ≥ 1/p². The Cholesky is refused at p = 1e-8
+  // (cond 1e16: no digit left); above that, whether it suffices is for the refinement of solve() to
+  // find out (upgrade_to_qr). The QR is refused at |R_ii| = 1e-12, four decades above an exactly
+  // singular J's (~ε).
+  const bool cholesky = mode_ == Factorization::kCholesky || (mode_ == Factorization::kAutomatic && !prefer_qr_);
+  orthogonal_ = false;
+  if (!cholesky || !factor_cholesky(1e-8)) {
+    if (mode_ == Factorization::kCholesky) return false;
+    orthogonal_ = true;
+    if (!factor_qr(1e-12)) return false;
   }
   factored_ = true;
   W_.resize(n_, 0);
@@ -283,24 +250,16 @@ bool EqualityKKT::factorize(const double* values) {
   return true;
 }
 
-double EqualityKKT::extended_min_pivot() {
-  return 10.0 * std::sqrt(static_cast<double>(std::numeric_limits<Extended>::epsilon()));
-}
-
-bool EqualityKKT::upgrade_to_extended() {
-  if constexpr (std::is_same_v<Extended, double>) {
+bool EqualityKKT::upgrade_to_qr() {
+  if (orthogonal_ || mode_ != Factorization::kAutomatic) return false;
+  const double pivot = min_pivot_;
+  if (!factor_qr(1e-12)) {  // keep the Cholesky factor
+    min_pivot_ = pivot;
     return false;
-  } else {
-    if (extended_) return false;
-    const double pivot = min_pivot_;
-    if (!factor<Extended>(extended_min_pivot())) {  // keep the double factor
-      min_pivot_ = pivot;
-      return false;
-    }
-    extended_ = true;
-    woodbury();  // K0⁻¹ [W; 0] again, with the new factor
-    return true;
   }
+  orthogonal_ = prefer_qr_ = true;
+  woodbury();  // K0⁻¹ [W; 0] again, with the new factor
+  return true;
 }
 
 // f(j) for every group, in parallel: for loops where group j writes only its own rows.
@@ -350,25 +309,22 @@ EqualityKKT::Mat EqualityKKT::scaled_transpose_times(const Mat& Y) const {
   return out;
 }
 
-template <class T>
-void EqualityKKT::solve_normal(Mat& X_out) const {
+void EqualityKKT::solve_normal(Mat& X) const {
   // One right side (the SQP step, the multipliers, each refinement step) as a vector: Eigen then takes
   // its vector kernels for the triangular solves and products, without the matrix kernels' blocking
   // and packing, which cost more than the arithmetic on blocks of 35 rows.
-  if (X_out.cols() == 1) {
-    Eigen::Matrix<T, Eigen::Dynamic, 1> x = X_out.col(0).template cast<T>();
-    sweep<T>(x);
-    X_out.col(0) = x.template cast<double>();
+  if (X.cols() == 1) {
+    Vec x = X.col(0);
+    sweep(x);
+    X.col(0) = x;
   } else {
-    typename BlockFactor<T>::M x = X_out.template cast<T>();
-    sweep<T>(x);
-    X_out = x.template cast<double>();
+    sweep(X);
   }
 }
 
-template <class T, class X>
+template <class X>
 void EqualityKKT::sweep(X& x) const {
-  const auto& F = factors<T>();
+  const auto& F = factor_;
   const Index n_groups = static_cast<Index>(groups_.size()), mid = n_groups / 2;
   auto rows = [&](Index j) { return x.middleRows(groups_[j].row0, groups_[j].rows); };
   auto L = [&](Index j) { return F[j].A.template triangularView<Eigen::Lower>(); };
@@ -418,13 +374,9 @@ void EqualityKKT::sweep(X& x) const {
   }
 }
 
-void EqualityKKT::solve_normal(Mat& X) const {
-  if (extended_) solve_normal<Extended>(X);
-  else solve_normal<double>(X);
-}
-
 // [σI Jᵀ; J 0][a; b] = [r1; r2]: with b = D b̃, S b̃ = D J r1 − σ D r2 and a = (r1 − Jᵀ b)/σ.
 void EqualityKKT::solve_sigma(double sigma, const Mat& R1, const Mat& R2, Mat& A, Mat& Bm) const {
+  if (orthogonal_) return solve_sigma_qr(sigma, R1, R2, A, Bm);
   Mat bs = scaled_times(R1) - sigma * (d_.asDiagonal() * R2);
   solve_normal(bs);
   A = (R1 - scaled_transpose_times(bs)) / sigma;
@@ -516,9 +468,9 @@ double EqualityKKT::solve(const Mat& R1, const Mat& R2, Mat& A, Mat& Bm, int ref
   }
   solve_low_rank(R1, R2, A, Bm);
   double error = refine_solution(R1, R2, A, Bm, refine);
-  // Refinement stalled above what the SQP accepts: the double factor has too few digits for this J.
-  // Start again on the extended factor (the double iterate is too far off for refinement to gain on).
-  if (error > 1e-10 && upgrade_to_extended()) {
+  // Refinement stalled above what the SQP accepts: the Cholesky factor has too few digits for this J.
+  // Start again on the QR (the iterate is too far off for refinement to gain on).
+  if (error > 1e-10 && upgrade_to_qr()) {
     solve_low_rank(R1, R2, A, Bm);
     error = refine_solution(R1, R2, A, Bm, refine);
   }

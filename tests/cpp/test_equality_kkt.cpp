@@ -1,6 +1,6 @@
 // EqualityKKT against dense linear algebra on a time-ordered sparse J (the shape of the shooting and
-// transcription NLPs): the KKT solve, the least-squares multipliers, J x and Jᵀ y, the same bits for any
-// thread count, and the refusals its contract promises.
+// transcription NLPs): the KKT solve by either factorization, the least-squares multipliers, J x and Jᵀ y,
+// the same bits for any thread count, and the refusals its contract promises.
 #include <Eigen/Dense>
 #include <cmath>
 #include <random>
@@ -51,7 +51,7 @@ Sparse time_ordered(int K, int nv, int nc, unsigned seed) {
 
 double rel(const Mat& a, const Mat& b) { return (a - b).norm() / b.norm(); }
 
-void kkt_solve_matches_dense_lu() {
+void kkt_solve_matches_dense_lu(EqualityKKT::Factorization mode) {
   const Sparse J = time_ordered(40, 5, 3, 1);
   const Mat Jd = J.dense();
   std::mt19937 gen(2);
@@ -67,8 +67,10 @@ void kkt_solve_matches_dense_lu() {
   const double sigma = 2.5;
 
   EqualityKKT kkt(J.m, J.n, J.rows, J.cols, 1);
+  kkt.set_factorization(mode);
   UMDMS_CHECK(kkt.n_nonzeros() == static_cast<EqualityKKT::Index>(J.rows.size()), "nnz %ld", (long)kkt.n_nonzeros());
   UMDMS_CHECK(kkt.factorize(J.values.data()), "factorize failed");
+  UMDMS_CHECK(kkt.orthogonal() == (mode == EqualityKKT::Factorization::kQR), "the factorization asked for");
   UMDMS_CHECK(kkt.set_hessian(sigma, W, C_inv), "set_hessian failed");
   Mat A, Bm;
   const double err = kkt.solve(R1, R2, A, Bm, 5);
@@ -114,7 +116,7 @@ void least_squares_multipliers_and_products_match_dense() {
   UMDMS_CHECK(rel(kkt.multiply_transpose(y), Jd.transpose() * y) < 1e-15, "J^T y");
 }
 
-void any_thread_count_gives_the_same_bits() {
+void any_thread_count_gives_the_same_bits(EqualityKKT::Factorization mode) {
   const Sparse J = time_ordered(64, 5, 3, 5);
   std::mt19937 gen(6);
   std::normal_distribution<double> nd;
@@ -125,6 +127,7 @@ void any_thread_count_gives_the_same_bits() {
   const int threads[3] = {1, 2, 4};
   for (int i = 0; i < 3; ++i) {
     EqualityKKT kkt(J.m, J.n, J.rows, J.cols, threads[i]);
+    kkt.set_factorization(mode);
     UMDMS_CHECK(kkt.factorize(J.values.data()), "factorize failed with %d threads", threads[i]);
     UMDMS_CHECK(kkt.set_hessian(3.0, W / std::sqrt(static_cast<double>(J.n)), Mat::Identity(2, 2)), "set_hessian");
     const double err = kkt.solve(R1, R2, A[i], Bm[i], 3);
@@ -164,9 +167,11 @@ void refusals() {
 }  // namespace
 
 int main() {
-  kkt_solve_matches_dense_lu();
+  for (auto mode : {EqualityKKT::Factorization::kCholesky, EqualityKKT::Factorization::kQR}) {
+    kkt_solve_matches_dense_lu(mode);
+    any_thread_count_gives_the_same_bits(mode);
+  }
   least_squares_multipliers_and_products_match_dense();
-  any_thread_count_gives_the_same_bits();
   refusals();
   UMDMS_TEST_MAIN_END();
 }

@@ -21,23 +21,27 @@
 // entry in a group (the −I of a continuity condition) is kept apart: it only adds to S's diagonal.
 // Any J works; a J that couples everything gives one dense block.
 //
-// S is formed and factored in double, and again in extended precision (x86's 80-bit long double,
-// ε = 1.1e-19; where there is none, double only) when the double factor has a pivot below 1e-8, i.e.
-// cond(S) beyond 1e16, or when a solve's refinement on the double factor stalls above a backward
-// error of 1e-10 (and directly in extended precision after a factorization that needed it). On
-// shooting NLPs cond(S) grows like N⁴ (1e11 at N = 80, 1e15 at 640: the output constraints of
-// consecutive nodes nearly repeat each other); in double, refinement then gains little per step and
-// stops converging near N = 1000. The extended factor costs ~8× the double one (Eigen has
-// no vectorized long double kernels), hence only where it is needed. Right sides and residuals stay in
-// double, whose rounding costs only ε·cond(J) per refinement step.
+// On shooting NLPs cond(S) grows like N⁴ (1e11 at N = 80, 1e15 at 640: the output constraints of
+// consecutive nodes nearly repeat each other), which no factorization of S survives in double beyond
+// N ~ 1000. So where S's Cholesky has a pivot below 1e-8 (cond(S) beyond 1e16), or a solve's refinement
+// on it stalls above a backward error of 1e-10, the system is factored instead through an orthogonal
+// factorization of the scaled Jacobian itself, (D J)ᵀ = Q [R; 0] (Householder, block by block over the
+// same groups: R is block bidiagonal, twisted like the Cholesky factor, Q a product of one block
+// reflector per group). It touches only J, whose condition number is the square root of S's, and
+// solves the augmented system backward stably (u = Qᵀa: Rᵀ u₁ = D r2, σ u₂ = (Qᵀ r1)₂,
+// R b̃ = (Qᵀ r1)₁ − σ u₁): without refinement to a backward error of 1e-13 at N = 80 and 4e-11 at
+// N = 2560, and 3e-16 after one step. It costs about twice the Cholesky at N = 80 (whose solves need
+// refinement steps the QR's do not: the whole SQP solve is 7 % slower on the QR alone), so it is the
+// fallback, not the default. Once a solve needed it, the next factorizations (J changes little between
+// SQP iterations) use it directly.
 #pragma once
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <Eigen/LU>
+#include <Eigen/QR>
 #include <cstddef>
 #include <limits>
-#include <type_traits>
 #include <vector>
 
 namespace umdms {
@@ -47,8 +51,9 @@ class EqualityKKT {
   using Index = Eigen::Index;
   using Mat = Eigen::MatrixXd;
   using Vec = Eigen::VectorXd;
-  // The extended scalar: an 80-bit long double where there is one (not IEEE quad in software).
-  using Extended = std::conditional_t<std::numeric_limits<long double>::digits == 64, long double, double>;
+  // How factorize() factors: the Cholesky of S with the QR as its fallback (kAutomatic), or either
+  // alone. The QR alone is for tests and measurements.
+  enum class Factorization { kAutomatic, kCholesky, kQR };
 
   // rows, cols: the nnz triplet positions of J (duplicates are summed). threads: for the block
   // products of factorize (the results do not depend on it). Throws std::invalid_argument for
@@ -56,9 +61,11 @@ class EqualityKKT {
   EqualityKKT(Index m, Index n, const std::vector<int>& rows, const std::vector<int>& cols, int threads = 1);
 
   // Heap bytes of the factor for `groups` row groups of at most `rows` rows, each with at most
-  // `dense_columns` dense columns: per group D J on its rows and dense columns, and the two blocks of
-  // BlockFactor in double and in extended precision. An upper bound a caller can check before J
-  // exists (for a time-ordered NLP a group is a node's or a step's constraints).
+  // `dense_columns` dense columns: per group D J on its rows and dense columns, the two blocks of
+  // BlockFactor, and the QR's panel of at most `dense_columns` + `rows` rows with its R block to the
+  // neighbour. An upper bound a caller can check before J exists (for a time-ordered NLP a group is a
+  // node's or a step's constraints, and a panel's rows are the node's variables and what the groups
+  // before it leave undetermined).
   static std::size_t factor_bytes(Index groups, Index rows, Index dense_columns);
 
   Index n_variables() const { return n_; }
@@ -67,14 +74,19 @@ class EqualityKKT {
   // Row group sizes of the block-tridiagonal S, and the most dense columns of a group.
   std::vector<Index> group_sizes() const;
   Index max_dense_columns() const;
-  // The smallest pivot of the last factorization (1/pivot² bounds cond(S) from below), and whether
-  // it is the extended-precision one.
+  // The smallest pivot of the last factorization (a diagonal entry of the Cholesky factor of S or of
+  // R, which are the same matrix up to signs and rounding: 1/pivot² bounds cond(S) from below), and
+  // whether it is the QR.
   double min_pivot() const { return min_pivot_; }
-  bool extended() const { return extended_; }
+  bool orthogonal() const { return orthogonal_; }
+  void set_factorization(Factorization f) { mode_ = f; }
+  Factorization factorization() const { return mode_; }
 
   // J's values in triplet order (n_nonzeros()). Returns false, and keeps no factor, when J has a zero row or
-  // S is not numerically positive definite: a pivot below 1e-8 in double and below 10 √ε in
-  // extended precision (cond(S) beyond ~1e-2/ε, where refinement would stop converging).
+  // is numerically rank-deficient: a Cholesky pivot below 1e-8 (cond(S) beyond 1e16) without the QR
+  // to fall back on, or an |R_ii| below 1e-12 (cond(J) beyond 1e12, where a step would have no
+  // correct digit in its worst-determined direction), or a group with more rows than the variables
+  // left to it.
   bool factorize(const double* values);
 
   // Sets B = σ I − W C Wᵀ for the solves that follow (W may have 0 columns). Requires a factor.
@@ -85,8 +97,8 @@ class EqualityKKT {
   // to `refine` refinement steps (fewer once they stop gaining or reach 1e-12); returns the backward error
   // ‖r − K x‖∞ / ‖|K||x| + |r|‖∞ of the result per block row, the constraint rows scaled to unit
   // norm: ~1e-16 for a backward-stable solve.
-  // Where refinement stalls above 1e-10 on the double factor, S is factored again in extended
-  // precision (kept for later factorizations, see factorize) and the refinement goes on there.
+  // Where refinement stalls above 1e-10 on the Cholesky factor and the mode is kAutomatic, J is
+  // factored again by the QR (kept for later factorizations, see factorize) and the solve starts over.
   double solve(const Mat& R1, const Mat& R2, Mat& A, Mat& Bm, int refine);
 
   // λ minimizing ‖g + Jᵀλ‖₂ (the least-squares multiplier estimate), refined up to `refine` times.
@@ -111,15 +123,28 @@ class EqualityKKT {
     std::vector<Index> dd_g, dd_h;
     std::vector<std::pair<Index, Index>> sd, ds, ss;  // (this, next): single-dense, dense-single, single-single
   };
-  template <class T>
-  struct BlockFactor {   // one group's share of the block Cholesky of S, in scalar T, in place
-    using M = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
+  struct BlockFactor {   // one group's share of the block Cholesky of S, in place
     // A: S's diagonal block, then (lower triangle) L, the Cholesky factor of its Schur complement.
     // off: S(next, this), then the factor's block that couples the two groups: S(next, this) L_this⁻ᵀ
     // above the middle group, L_next⁻¹ S(next, this) from the middle one on.
     // Two blocks a group, not four: at N = 320 the factor outgrows the L2 cache.
-    M A, off;
+    Mat A, off;
   };
+  // One group's share of the QR of (D J)ᵀ. The twist of the Cholesky: groups above the middle one are
+  // reduced top-down, each coupling to the next, those below it bottom-up, each coupling to the one
+  // before, the middle one last. A group's panel holds the rows (variables) that a chain's groups
+  // before it left over ("carried", in their reflected form) and the variables whose rows enter here
+  // ("fresh": first touched by this group above the middle, last touched below it); its R block to the
+  // neighbour and the rows it carries on come from reflecting the fresh rows' entries there.
+  struct Panel {
+    std::vector<Index> fresh;         // global columns of J, ascending
+    std::vector<Index> at, at_next;   // where each fresh column lies in this group and in the neighbour:
+                                      // a dense column p ≥ 0, a single −1 − i, or kNowhere
+    Index carried = 0, carried_below = 0;  // rows carried in (the middle group: from above, from below)
+    Eigen::HouseholderQR<Mat> qr;     // of the panel [carried; fresh] × the group's rows
+    Mat off;                          // R(this group, neighbour)
+  };
+  static constexpr Index kNowhere = std::numeric_limits<Index>::min();
 
   template <class F>
   void for_each_group(F&& f) const;
@@ -127,36 +152,39 @@ class EqualityKKT {
   void for_each_group_by_parity(F&& f) const;
   Mat scaled_times(const Mat& X) const;             // D J X   (m × p)
   Mat scaled_transpose_times(const Mat& Y) const;   // (D J)ᵀ Y (n × p)
-  void solve_normal(Mat& X) const;                  // S⁻¹ X in place, with the current factor
+  void solve_normal(Mat& X) const;                  // S⁻¹ X in place, with the Cholesky factor
   void solve_sigma(double sigma, const Mat& R1, const Mat& R2, Mat& A, Mat& Bm) const;
+  void solve_sigma_qr(double sigma, const Mat& R1, const Mat& R2, Mat& A, Mat& Bm) const;
   void solve_low_rank(const Mat& R1, const Mat& R2, Mat& A, Mat& Bm) const;
   double refine_solution(const Mat& R1, const Mat& R2, Mat& A, Mat& Bm, int refine) const;  // returns solve()'s error
   bool woodbury();  // Wa_, Wb_ and the capacitance from W_, C_inv_ with the current factor
-  static double extended_min_pivot();
-  bool upgrade_to_extended();  // the factor again in extended precision; false where none or singular there
+  bool upgrade_to_qr();  // J factored again by the QR; false where the mode forbids it or J is singular there
   void apply(double sigma, bool low_rank, const Mat& A, const Mat& Bm, Mat& Y1, Mat& Y2) const;
   // The backward error of solve() for x = (A, Bm), r = (R1, R2), residuals E1, E2 already formed.
   double backward_error(const Mat& R1, const Mat& R2, const Mat& A, const Mat& Bm, const Mat& E1,
                         const Mat& E2) const;
 
   bool assemble(const double* values);  // D and d of every group; false for a zero row
-  template <class T>
-  std::vector<BlockFactor<T>>& factors();
-  template <class T>
-  const std::vector<BlockFactor<T>>& factors() const;
-  template <class T>
-  bool factor(double min_allowed);      // S's blocks and their Cholesky in T; false below min_allowed
-  template <class T>
-  void solve_normal(Mat& X) const;      // S⁻¹ X in place with the factor in T
-  template <class T, class X>
-  void sweep(X& x) const;               // S⁻¹ x in place, x in T (a vector or a matrix)
+  bool factor_cholesky(double min_allowed);  // S's blocks and their Cholesky; false below min_allowed
+  template <class X>
+  void sweep(X& x) const;               // S⁻¹ x in place (a vector or a matrix)
+  void build_panels();                  // the panels' fresh columns, from the groups (construction)
+  bool factor_qr(double min_allowed);   // the panels' QR; false for |R_ii| below min_allowed
+  // Qᵀ R1 over the panels' variables: Z1 (m × p, R's rows) and Z2 (the middle panel's rows beyond them).
+  void apply_qt(const Mat& R1, Mat& Z1, Mat& Z2) const;
+  void apply_q(const Mat& Z1, const Mat& Z2, Mat& A) const;  // A's panel rows = Q [Z1; Z2]
+  void solve_r(Mat& Y) const;           // R⁻¹ Y in place
+  void solve_rt(Mat& Y) const;          // R⁻ᵀ Y in place
 
   Index m_, n_, nnz_;
   int threads_;
   std::vector<Group> groups_;
-  std::vector<BlockFactor<double>> factor_d_;
-  std::vector<BlockFactor<Extended>> factor_x_;
-  bool extended_ = false;
+  std::vector<BlockFactor> factor_;
+  std::vector<Panel> panels_;
+  std::vector<Index> free_cols_;  // columns of J without entries
+  Factorization mode_ = Factorization::kAutomatic;
+  bool orthogonal_ = false;       // the current factor is the QR
+  bool prefer_qr_ = false;        // a solve needed the QR: factorize starts there
   Vec d_;  // row scaling D
   bool factored_ = false;
   double min_pivot_ = 0.0;

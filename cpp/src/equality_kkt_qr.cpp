@@ -1,0 +1,267 @@
+// The orthogonal factorization of EqualityKKT (the header says when and why): (D J)ᵀ = Q [R; 0] by
+// Householder reflections, one panel per row group of J, twisted around the middle group as the
+// Cholesky of S is. Every function walks the same panels: the chain above the middle group top-down,
+// the one below it bottom-up (a thread each, the same order for any thread count), the middle last,
+// and the reverse for the operations that run from the middle outwards.
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "umdms/equality_kkt.hpp"
+
+namespace umdms {
+
+namespace {
+
+// (D J)ᵀ's entries of one group in one column, as a row of a panel: `at` from Panel (dense column p,
+// single −1 − i). Adds into `row`, whose entries are the group's local rows.
+template <class Group, class Row>
+void put_column(const Group& g, EqualityKKT::Index at, Row&& row) {
+  if (at >= 0) row += g.D.col(at).transpose();
+  else row[g.singles[static_cast<std::size_t>(-1 - at)].row] += g.singles[static_cast<std::size_t>(-1 - at)].value;
+}
+
+}  // namespace
+
+void EqualityKKT::build_panels() {
+  const Index n_groups = static_cast<Index>(groups_.size()), mid = n_groups / 2;
+  std::vector<Index> first(static_cast<std::size_t>(n_), -1), last(static_cast<std::size_t>(n_), -1);
+  for (Index j = 0; j < n_groups; ++j) {
+    auto touch = [&](Index c) {
+      if (first[c] < 0) first[c] = j;
+      last[c] = j;
+    };
+    for (Index c : groups_[j].dense_cols) touch(c);
+    for (const Single& s : groups_[j].singles) touch(s.col);
+  }
+  panels_.assign(groups_.size(), Panel{});
+  free_cols_.clear();
+  for (Index c = 0; c < n_; ++c) {
+    if (first[c] < 0) {
+      free_cols_.push_back(c);
+      continue;
+    }
+    if (last[c] > first[c] + 1) throw std::logic_error("EqualityKKT: a column spans more than two row groups");
+    const Index j = first[c] < mid ? first[c] : last[c] > mid ? last[c] : mid;
+    panels_[j].fresh.push_back(c);
+  }
+  // Where each fresh column lies in its group and in the neighbour (the next group above the
+  // middle, the one before below it), through a column → position map filled per group.
+  std::vector<Index> where(static_cast<std::size_t>(n_), kNowhere);
+  auto mark = [&](const Group& g, bool on) {
+    for (std::size_t p = 0; p < g.dense_cols.size(); ++p) where[g.dense_cols[p]] = on ? static_cast<Index>(p) : kNowhere;
+    for (std::size_t i = 0; i < g.singles.size(); ++i) where[g.singles[i].col] = on ? -1 - static_cast<Index>(i) : kNowhere;
+  };
+  for (Index j = 0; j < n_groups; ++j) {
+    Panel& P = panels_[j];
+    mark(groups_[j], true);
+    for (Index c : P.fresh) P.at.push_back(where[c]);
+    mark(groups_[j], false);
+    if (j == mid) continue;
+    const Index h = j < mid ? j + 1 : j - 1;
+    mark(groups_[h], true);
+    for (Index c : P.fresh) P.at_next.push_back(where[c]);
+    mark(groups_[h], false);
+  }
+}
+
+bool EqualityKKT::factor_qr(double min_allowed) {
+  const Index n_groups = static_cast<Index>(groups_.size()), mid = n_groups / 2;
+  // One chain: panels j, j + step, … up to (not including) the middle; returns the rows it carries
+  // into the middle panel, or false through ok.
+  auto chain = [&](Index begin, Index step, Mat& carry, double& pivot) {
+    carry.resize(0, groups_[begin].rows);
+    for (Index j = begin; j != mid; j += step) {
+      Panel& P = panels_[j];
+      const Group& g = groups_[j];
+      const Group& h = groups_[j + step];
+      const Index c = carry.rows(), nf = static_cast<Index>(P.fresh.size()), p = c + nf;
+      if (p < g.rows) return false;  // more constraints than variables left to them
+      Mat A(p, g.rows), X = Mat::Zero(p, h.rows);
+      A.topRows(c) = carry;
+      A.bottomRows(nf).setZero();
+      for (Index i = 0; i < nf; ++i) {
+        put_column(g, P.at[i], A.row(c + i));
+        if (P.at_next[i] != kNowhere) put_column(h, P.at_next[i], X.row(c + i));
+      }
+      P.carried = c;
+      P.qr.compute(A);
+      X.applyOnTheLeft(P.qr.householderQ().adjoint());
+      P.off = X.topRows(g.rows);
+      carry = X.bottomRows(p - g.rows);
+      pivot = std::min(pivot, P.qr.matrixQR().diagonal().cwiseAbs().minCoeff());
+      if (!(pivot > min_allowed)) return false;
+    }
+    return true;
+  };
+  Mat above(0, groups_[mid].rows), below(0, groups_[mid].rows);
+  bool ok_above = true, ok_below = true;
+  double pivot_above = 1.0, pivot_below = 1.0;
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp parallel sections num_threads(std::min(threads_, 2))
+#endif
+  {
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp section
+#endif
+    if (mid > 0) ok_above = chain(0, 1, above, pivot_above);
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp section
+#endif
+    if (mid + 1 < n_groups) ok_below = chain(n_groups - 1, -1, below, pivot_below);
+  }
+  min_pivot_ = std::min(pivot_above, pivot_below);
+  if (!ok_above || !ok_below) return false;
+  Panel& P = panels_[mid];
+  const Group& g = groups_[mid];
+  const Index a = above.rows(), b = below.rows(), nf = static_cast<Index>(P.fresh.size());
+  if (a + b + nf < g.rows) return false;
+  Mat A = Mat::Zero(a + b + nf, g.rows);
+  A.topRows(a) = above;
+  A.middleRows(a, b) = below;
+  for (Index i = 0; i < nf; ++i) put_column(g, P.at[i], A.row(a + b + i));
+  P.carried = a;
+  P.carried_below = b;
+  P.qr.compute(A);
+  min_pivot_ = std::min(min_pivot_, P.qr.matrixQR().diagonal().cwiseAbs().minCoeff());
+  return min_pivot_ > min_allowed;
+}
+
+// The chains of a walk towards the middle panel (f(j, step) for j from each end), then the middle.
+// Each chain's panels only use what the panel before them in the chain left.
+template <class F>
+static void towards_middle(Eigen::Index n_groups, int threads, F&& f) {
+  const Eigen::Index mid = n_groups / 2;
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp parallel sections num_threads(std::min(threads, 2))
+#endif
+  {
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp section
+#endif
+    for (Eigen::Index j = 0; j < mid; ++j) f(j, Eigen::Index(1));
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp section
+#endif
+    for (Eigen::Index j = n_groups - 1; j > mid; --j) f(j, Eigen::Index(-1));
+  }
+  f(mid, Eigen::Index(0));
+}
+
+// The middle panel, then the chains outwards from it (f(j, step), step pointing to the middle).
+template <class F>
+static void from_middle(Eigen::Index n_groups, int threads, F&& f) {
+  const Eigen::Index mid = n_groups / 2;
+  f(mid, Eigen::Index(0));
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp parallel sections num_threads(std::min(threads, 2))
+#endif
+  {
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp section
+#endif
+    for (Eigen::Index j = mid - 1; j >= 0; --j) f(j, Eigen::Index(1));
+#if defined(UMDMS_HAVE_OPENMP)
+#pragma omp section
+#endif
+    for (Eigen::Index j = mid + 1; j < n_groups; ++j) f(j, Eigen::Index(-1));
+  }
+}
+
+void EqualityKKT::apply_qt(const Mat& R1, Mat& Z1, Mat& Z2) const {
+  const Index n_groups = static_cast<Index>(groups_.size()), k = R1.cols();
+  Z1.resize(m_, k);
+  Mat carry_above(0, k), carry_below(0, k);
+  towards_middle(n_groups, threads_, [&](Index j, Index step) {
+    const Panel& P = panels_[j];
+    const Group& g = groups_[j];
+    const Index nf = static_cast<Index>(P.fresh.size());
+    if (step == 0) {
+      const Index a = carry_above.rows(), b = carry_below.rows();
+      Mat v(a + b + nf, k);
+      v.topRows(a) = carry_above;
+      v.middleRows(a, b) = carry_below;
+      v.bottomRows(nf) = R1(P.fresh, Eigen::all);
+      v.applyOnTheLeft(P.qr.householderQ().adjoint());
+      Z1.middleRows(g.row0, g.rows) = v.topRows(g.rows);
+      Z2 = v.bottomRows(v.rows() - g.rows);
+      return;
+    }
+    Mat& carry = step > 0 ? carry_above : carry_below;
+    Mat v(carry.rows() + nf, k);
+    v.topRows(carry.rows()) = carry;
+    v.bottomRows(nf) = R1(P.fresh, Eigen::all);
+    v.applyOnTheLeft(P.qr.householderQ().adjoint());
+    Z1.middleRows(g.row0, g.rows) = v.topRows(g.rows);
+    carry = v.bottomRows(v.rows() - g.rows);
+  });
+}
+
+void EqualityKKT::apply_q(const Mat& Z1, const Mat& Z2, Mat& A) const {
+  const Index n_groups = static_cast<Index>(groups_.size()), k = Z1.cols();
+  Mat carry_above, carry_below;
+  from_middle(n_groups, threads_, [&](Index j, Index step) {
+    const Panel& P = panels_[j];
+    const Group& g = groups_[j];
+    const Index nf = static_cast<Index>(P.fresh.size());
+    const Mat& below_r = step == 0 ? Z2 : step > 0 ? carry_above : carry_below;  // the rows beyond R's
+    Mat v(g.rows + below_r.rows(), k);
+    v.topRows(g.rows) = Z1.middleRows(g.row0, g.rows);
+    v.bottomRows(below_r.rows()) = below_r;
+    v.applyOnTheLeft(P.qr.householderQ());
+    if (step == 0) {
+      carry_above = v.topRows(P.carried);
+      carry_below = v.middleRows(P.carried, P.carried_below);
+    } else {
+      (step > 0 ? carry_above : carry_below) = v.topRows(P.carried);
+    }
+    A(P.fresh, Eigen::all) = v.bottomRows(nf);
+  });
+}
+
+// Rᵀ w = y towards the middle: a panel's rows of R hold R(j, j) and R(j, neighbour), so row block j
+// of Rᵀ w holds R(j, j)ᵀ w_j and R(i, j)ᵀ w_i for the panels i whose neighbour is j.
+void EqualityKKT::solve_rt(Mat& Y) const {
+  const Index n_groups = static_cast<Index>(groups_.size()), mid = n_groups / 2;
+  auto rows = [&](Index j) { return Y.middleRows(groups_[j].row0, groups_[j].rows); };
+  auto R = [&](Index j) {
+    return panels_[j].qr.matrixQR().topLeftCorner(groups_[j].rows, groups_[j].rows).template triangularView<Eigen::Upper>();
+  };
+  towards_middle(n_groups, threads_, [&](Index j, Index step) {
+    if (step == 0) {
+      if (mid > 0) rows(j).noalias() -= panels_[j - 1].off.transpose() * rows(j - 1);
+      if (mid + 1 < n_groups) rows(j).noalias() -= panels_[j + 1].off.transpose() * rows(j + 1);
+    } else if (j - step >= 0 && j - step < n_groups) {  // the panel before j in its chain
+      rows(j).noalias() -= panels_[j - step].off.transpose() * rows(j - step);
+    }
+    R(j).adjoint().solveInPlace(rows(j));
+  });
+}
+
+// R b = y from the middle outwards: b_j = R(j, j)⁻¹ (y_j − R(j, neighbour) b_neighbour).
+void EqualityKKT::solve_r(Mat& Y) const {
+  const Index n_groups = static_cast<Index>(groups_.size());
+  auto rows = [&](Index j) { return Y.middleRows(groups_[j].row0, groups_[j].rows); };
+  from_middle(n_groups, threads_, [&](Index j, Index step) {
+    if (step != 0) rows(j).noalias() -= panels_[j].off * rows(j + step);
+    panels_[j].qr.matrixQR().topLeftCorner(groups_[j].rows, groups_[j].rows).template triangularView<Eigen::Upper>()
+        .solveInPlace(rows(j));
+  });
+}
+
+// [σI Jᵀ; J 0][a; b] = [r1; r2] with J̃ = D J = [Rᵀ 0] Qᵀ and b = D b̃: u = Qᵀ a has u₁ = R⁻ᵀ D r2 and
+// u₂ = (Qᵀ r1)₂ / σ, and R b̃ = (Qᵀ r1)₁ − σ u₁. Columns without entries in J: a = r1 / σ.
+void EqualityKKT::solve_sigma_qr(double sigma, const Mat& R1, const Mat& R2, Mat& A, Mat& Bm) const {
+  Mat Z1, Z2;
+  apply_qt(R1, Z1, Z2);
+  Mat U1 = d_.asDiagonal() * R2;
+  solve_rt(U1);
+  Mat Y = Z1 - sigma * U1;
+  solve_r(Y);
+  Bm = d_.asDiagonal() * Y;
+  A.resize(n_, R1.cols());
+  apply_q(U1, Z2 / sigma, A);
+  for (Index c : free_cols_) A.row(c) = R1.row(c) / sigma;
+}
+
+}  // namespace umdms
