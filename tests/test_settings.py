@@ -203,7 +203,8 @@ kkt = _core.EqualityKKT(nlp.n_constraints, nlp.n_variables, rows, cols)
 assert kkt.factorize(out["jac"])
 grown = resident() - before
 sizes = kkt.group_sizes
-print(grown, _core.EqualityKKT.factor_bytes(len(sizes), max(sizes), kkt.max_dense_columns), int(kkt.orthogonal))
+print(grown, _core.EqualityKKT.factor_bytes(len(sizes), max(sizes), kkt.max_dense_columns, max(kkt.panel_rows)),
+      int(kkt.orthogonal))
 """
 
 

@@ -128,20 +128,21 @@ def test_a_rank_deficient_jacobian_is_reported():
         _core.EqualityKKT(m, n, np.array([m], np.int32), np.array([0], np.int32))
 
 
-def test_an_ill_conditioned_jacobian_is_solved_by_the_qr_where_the_cholesky_stalls():
-    """Two rows 3e-8 apart: cond(J Jᵀ) ~ 1e15. The Cholesky of J Jᵀ is refused (a pivot below 1e-8), or
-    kept until its refinement stalls above 1e-10, or good enough; each way the refined solve ends
-    backward stable: ‖r − Kx‖ / (‖K‖‖x‖ + ‖r‖) at rounding level, checked with numpy (forward errors mean
-    little at cond(K) ~ 1e15), and its own error measure below 1e-12. After a solve on the QR the next
-    factorization starts there. The seeds cover all three ways. The QR alone is backward stable without
-    refinement."""
+def test_an_ill_conditioned_jacobian_is_solved_by_the_qr_where_the_cholesky_falls_short():
+    """Two rows 1e-5 or 3e-8 apart: cond(J Jᵀ) ~ 1e10 or ~ 1e15. The Cholesky of J Jᵀ is kept at the first
+    (a pivot above 1e-6) and refused at the second, where the QR takes over; each way the refined solve
+    ends backward stable: ‖r − Kx‖ / (‖K‖‖x‖ + ‖r‖) at rounding level, checked with numpy (forward errors
+    mean little at cond(K) ~ 1e15), and its own error measure below 1e-12. After a solve on the QR the
+    next factorization starts there. The QR alone is backward stable without refinement. (The switch
+    after a stalled refinement on a kept Cholesky guards pivots that understate cond(S); the
+    factorization="cholesky" test below shows such a stall.)"""
     m, n = 24, 40
     ways = set()
     for seed in range(1, 9):
         rng = np.random.default_rng(seed)
         rows, cols, vals = banded_jacobian(m, n, rng)
         J = dense(m, n, rows, cols, vals)
-        J[5] = J[4] + 3e-8 * np.where(J[4] != 0, rng.normal(size=n), 0.0)
+        J[5] = J[4] + (1e-5 if seed % 2 else 3e-8) * np.where(J[4] != 0, rng.normal(size=n), 0.0)
         r, c = np.nonzero(J)
         K = np.block([[1.5 * np.eye(n), J.T], [J, np.zeros((m, m))]])
         rhs = rng.normal(size=(n + m, 1))
@@ -155,8 +156,9 @@ def test_an_ill_conditioned_jacobian_is_solved_by_the_qr_where_the_cholesky_stal
 
         kkt = _core.EqualityKKT(m, n, r.astype(np.int32), c.astype(np.int32))
         assert kkt.factorization == "automatic"
-        assert kkt.factorize(J[r, c]) and kkt.min_pivot < 1e-7
+        assert kkt.factorize(J[r, c]) and kkt.min_pivot < 1e-4
         factored_qr = kkt.orthogonal
+        assert factored_qr == (kkt.min_pivot < 1e-6)
         error, numpy_error = backward(kkt, 10)
         ways.add((factored_qr, kkt.orthogonal))
         assert error < 1e-12 and numpy_error < 1e-15
@@ -167,7 +169,7 @@ def test_an_ill_conditioned_jacobian_is_solved_by_the_qr_where_the_cholesky_stal
         assert qr.factorize(J[r, c]) and qr.orthogonal
         error, numpy_error = backward(qr, 0)
         assert error < 1e-14 and numpy_error < 1e-15
-    assert ways == {(True, True), (False, True), (False, False)}
+    assert ways == {(True, True), (False, False)}
 
 
 def test_the_factorization_setting_is_checked_and_the_cholesky_alone_fails_where_the_qr_solves():

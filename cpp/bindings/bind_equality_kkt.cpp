@@ -29,9 +29,9 @@ void bind_equality_kkt(py::module_& m) {
            }),
            "m"_a, "n"_a, "rows"_a, "cols"_a, "threads"_a = 1,
            "J's sparsity: m x n, triplet rows/cols (nnz); threads for the block products of factorize.")
-      .def_static("factor_bytes", &EqualityKKT::factor_bytes, "groups"_a, "rows"_a, "dense_columns"_a,
+      .def_static("factor_bytes", &EqualityKKT::factor_bytes, "groups"_a, "rows"_a, "dense_columns"_a, "panel_rows"_a,
                   "Heap bytes of the factor for groups of at most `rows` rows and `dense_columns` dense columns "
-                  "(the Cholesky of J J^T and the QR of J^T).")
+                  "and QR panels of at most `panel_rows` rows (the Cholesky of J J^T and the QR of J^T).")
       .def_property_readonly("n_variables", &EqualityKKT::n_variables)
       .def_property_readonly("n_constraints", &EqualityKKT::n_constraints)
       .def_property_readonly("n_nonzeros", &EqualityKKT::n_nonzeros)
@@ -57,6 +57,8 @@ void bind_equality_kkt(py::module_& m) {
           "'cholesky' or 'qr' alone.")
       .def_property_readonly("min_pivot", &EqualityKKT::min_pivot,
                              "Smallest pivot of the last factorization (Cholesky of the unit-diagonal S, or |R_ii|).")
+      .def_property_readonly("panel_rows", &EqualityKKT::panel_rows,
+                             "Rows (variables) of each group's panel in the QR of J^T.")
       .def_property_readonly("max_dense_columns", &EqualityKKT::max_dense_columns, "Most dense columns of a row group.")
       .def(
           "factorize",

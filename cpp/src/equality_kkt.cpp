@@ -7,12 +7,13 @@
 
 namespace umdms {
 
-std::size_t EqualityKKT::factor_bytes(Index groups, Index rows, Index dense_columns) {
+std::size_t EqualityKKT::factor_bytes(Index groups, Index rows, Index dense_columns, Index panel_rows) {
   const std::size_t g = static_cast<std::size_t>(std::max<Index>(groups, 0));
   const std::size_t r = static_cast<std::size_t>(std::max<Index>(rows, 0));
   const std::size_t c = static_cast<std::size_t>(std::max<Index>(dense_columns, 0));
-  const std::size_t cholesky = 2 * r * r;       // A and off of one BlockFactor
-  const std::size_t qr = (c + r) * r + r * r + r;  // the panel, R to the neighbour, the Householder scalars
+  const std::size_t p = static_cast<std::size_t>(std::max<Index>(panel_rows, 0));
+  const std::size_t cholesky = 2 * r * r;     // A and off of one BlockFactor
+  const std::size_t qr = p * r + r * r + r;  // the panel, R to the neighbour, the Householder scalars
   return g * (r * c + cholesky + qr) * sizeof(double);
 }
 
@@ -232,13 +233,15 @@ bool EqualityKKT::factorize(const double* values) {
   factored_ = false;
   min_pivot_ = 0.0;
   if (!assemble(values)) return false;
-  // S has a unit diagonal, so a pivot p means cond(S) ≥ 1/p². The Cholesky is refused at p = 1e-8
-  // (cond 1e16: no digit left); above that, whether it suffices is for the refinement of solve() to
-  // find out (upgrade_to_qr). The QR is refused at |R_ii| = 1e-12, four decades above an exactly
-  // singular J's (~ε).
+  // S has a unit diagonal, so a pivot p means cond(S) ≥ 1/p², and a refinement step on its Cholesky
+  // gains about −log10(ε/p²) digits. Alone, the Cholesky is refused at p = 1e-8 (cond 1e16: no digit
+  // left); with the QR beside it, at p = 1e-6, where refinement would need four steps or more to reach
+  // 1e-12 and each costs about what the QR costs beyond the Cholesky. Above that, whether the Cholesky
+  // suffices is for the refinement of solve() to find out (upgrade_to_qr). The QR is refused at
+  // |R_ii| = 1e-12, four decades above an exactly singular J's (~ε).
   const bool cholesky = mode_ == Factorization::kCholesky || (mode_ == Factorization::kAutomatic && !prefer_qr_);
   orthogonal_ = false;
-  if (!cholesky || !factor_cholesky(1e-8)) {
+  if (!cholesky || !factor_cholesky(mode_ == Factorization::kCholesky ? 1e-8 : 1e-6)) {
     if (mode_ == Factorization::kCholesky) return false;
     orthogonal_ = true;
     if (!factor_qr(1e-12)) return false;

@@ -24,7 +24,7 @@ void put_column(const Group& g, EqualityKKT::Index at, Row&& row) {
 }  // namespace
 
 void EqualityKKT::build_panels() {
-  const Index n_groups = static_cast<Index>(groups_.size()), mid = n_groups / 2;
+  const Index n_groups = static_cast<Index>(groups_.size());
   std::vector<Index> first(static_cast<std::size_t>(n_), -1), last(static_cast<std::size_t>(n_), -1);
   for (Index j = 0; j < n_groups; ++j) {
     auto touch = [&](Index c) {
@@ -34,6 +34,36 @@ void EqualityKKT::build_panels() {
     for (Index c : groups_[j].dense_cols) touch(c);
     for (const Single& s : groups_[j].singles) touch(s.col);
   }
+  // The chains' panel rows do not depend on where they meet: a panel of the top-down chain at group j
+  // holds the columns first touched there and what the groups before it leave over, whichever group is
+  // the middle. The middle one balances the two chains' work (rows × group rows × the rows of the group
+  // and its neighbour, the cost of reflecting a panel); on shooting NLPs the bottom-up panels are the
+  // larger ones (the end nodes' states are free where the start's are fixed by c_kin).
+  std::vector<Index> fresh_down(groups_.size(), 0), fresh_up(groups_.size(), 0);
+  for (Index c = 0; c < n_; ++c)
+    if (first[c] >= 0) ++fresh_down[first[c]], ++fresh_up[last[c]];
+  std::vector<double> work_down(groups_.size() + 1, 0.0), work_up(groups_.size() + 1, 0.0);
+  std::vector<Index> rows_down(groups_.size()), rows_up(groups_.size());
+  for (Index j = 0, carry = 0; j < n_groups; ++j) {
+    rows_down[j] = carry + fresh_down[j];
+    carry = std::max<Index>(rows_down[j] - groups_[j].rows, 0);
+    const Index next = j + 1 < n_groups ? groups_[j + 1].rows : 0;
+    work_down[j + 1] = work_down[j] + double(rows_down[j]) * groups_[j].rows * (groups_[j].rows + next);
+  }
+  for (Index j = n_groups - 1, carry = 0; j >= 0; --j) {
+    rows_up[j] = carry + fresh_up[j];
+    carry = std::max<Index>(rows_up[j] - groups_[j].rows, 0);
+    const Index next = j > 0 ? groups_[j - 1].rows : 0;
+    work_up[j] = work_up[j + 1] + double(rows_up[j]) * groups_[j].rows * (groups_[j].rows + next);
+  }
+  mid_qr_ = n_groups / 2;
+  for (Index j = 0; j < n_groups; ++j)  // the first middle where the chain below is no longer the larger
+    if (work_down[j] >= work_up[j + 1]) {
+      mid_qr_ = std::abs(work_down[j] - work_up[j + 1]) <= std::abs(work_down[j - (j > 0)] - work_up[j + (j > 0)])
+                    ? j : j - 1;
+      break;
+    }
+  const Index mid = mid_qr_;
   panels_.assign(groups_.size(), Panel{});
   free_cols_.clear();
   for (Index c = 0; c < n_; ++c) {
@@ -62,11 +92,21 @@ void EqualityKKT::build_panels() {
     mark(groups_[h], true);
     for (Index c : P.fresh) P.at_next.push_back(where[c]);
     mark(groups_[h], false);
+    P.rows = j < mid ? rows_down[j] : rows_up[j];
   }
+  panels_[mid].rows = (mid > 0 ? std::max<Index>(rows_down[mid - 1] - groups_[mid - 1].rows, 0) : 0) +
+                      (mid + 1 < n_groups ? std::max<Index>(rows_up[mid + 1] - groups_[mid + 1].rows, 0) : 0) +
+                      static_cast<Index>(panels_[mid].fresh.size());
+}
+
+std::vector<EqualityKKT::Index> EqualityKKT::panel_rows() const {
+  std::vector<Index> r;
+  for (const Panel& P : panels_) r.push_back(P.rows);
+  return r;
 }
 
 bool EqualityKKT::factor_qr(double min_allowed) {
-  const Index n_groups = static_cast<Index>(groups_.size()), mid = n_groups / 2;
+  const Index n_groups = static_cast<Index>(groups_.size()), mid = mid_qr_;
   // One chain: panels j, j + step, … up to (not including) the middle; returns the rows it carries
   // into the middle panel, or false through ok.
   auto chain = [&](Index begin, Index step, Mat& carry, double& pivot) {
@@ -130,8 +170,7 @@ bool EqualityKKT::factor_qr(double min_allowed) {
 // The chains of a walk towards the middle panel (f(j, step) for j from each end), then the middle.
 // Each chain's panels only use what the panel before them in the chain left.
 template <class F>
-static void towards_middle(Eigen::Index n_groups, int threads, F&& f) {
-  const Eigen::Index mid = n_groups / 2;
+static void towards_middle(Eigen::Index n_groups, Eigen::Index mid, int threads, F&& f) {
 #if defined(UMDMS_HAVE_OPENMP)
 #pragma omp parallel sections num_threads(std::min(threads, 2))
 #endif
@@ -150,8 +189,7 @@ static void towards_middle(Eigen::Index n_groups, int threads, F&& f) {
 
 // The middle panel, then the chains outwards from it (f(j, step), step pointing to the middle).
 template <class F>
-static void from_middle(Eigen::Index n_groups, int threads, F&& f) {
-  const Eigen::Index mid = n_groups / 2;
+static void from_middle(Eigen::Index n_groups, Eigen::Index mid, int threads, F&& f) {
   f(mid, Eigen::Index(0));
 #if defined(UMDMS_HAVE_OPENMP)
 #pragma omp parallel sections num_threads(std::min(threads, 2))
@@ -172,7 +210,7 @@ void EqualityKKT::apply_qt(const Mat& R1, Mat& Z1, Mat& Z2) const {
   const Index n_groups = static_cast<Index>(groups_.size()), k = R1.cols();
   Z1.resize(m_, k);
   Mat carry_above(0, k), carry_below(0, k);
-  towards_middle(n_groups, threads_, [&](Index j, Index step) {
+  towards_middle(n_groups, mid_qr_, threads_, [&](Index j, Index step) {
     const Panel& P = panels_[j];
     const Group& g = groups_[j];
     const Index nf = static_cast<Index>(P.fresh.size());
@@ -200,7 +238,7 @@ void EqualityKKT::apply_qt(const Mat& R1, Mat& Z1, Mat& Z2) const {
 void EqualityKKT::apply_q(const Mat& Z1, const Mat& Z2, Mat& A) const {
   const Index n_groups = static_cast<Index>(groups_.size()), k = Z1.cols();
   Mat carry_above, carry_below;
-  from_middle(n_groups, threads_, [&](Index j, Index step) {
+  from_middle(n_groups, mid_qr_, threads_, [&](Index j, Index step) {
     const Panel& P = panels_[j];
     const Group& g = groups_[j];
     const Index nf = static_cast<Index>(P.fresh.size());
@@ -222,12 +260,12 @@ void EqualityKKT::apply_q(const Mat& Z1, const Mat& Z2, Mat& A) const {
 // Rᵀ w = y towards the middle: a panel's rows of R hold R(j, j) and R(j, neighbour), so row block j
 // of Rᵀ w holds R(j, j)ᵀ w_j and R(i, j)ᵀ w_i for the panels i whose neighbour is j.
 void EqualityKKT::solve_rt(Mat& Y) const {
-  const Index n_groups = static_cast<Index>(groups_.size()), mid = n_groups / 2;
+  const Index n_groups = static_cast<Index>(groups_.size()), mid = mid_qr_;
   auto rows = [&](Index j) { return Y.middleRows(groups_[j].row0, groups_[j].rows); };
   auto R = [&](Index j) {
     return panels_[j].qr.matrixQR().topLeftCorner(groups_[j].rows, groups_[j].rows).template triangularView<Eigen::Upper>();
   };
-  towards_middle(n_groups, threads_, [&](Index j, Index step) {
+  towards_middle(n_groups, mid_qr_, threads_, [&](Index j, Index step) {
     if (step == 0) {
       if (mid > 0) rows(j).noalias() -= panels_[j - 1].off.transpose() * rows(j - 1);
       if (mid + 1 < n_groups) rows(j).noalias() -= panels_[j + 1].off.transpose() * rows(j + 1);
@@ -242,7 +280,7 @@ void EqualityKKT::solve_rt(Mat& Y) const {
 void EqualityKKT::solve_r(Mat& Y) const {
   const Index n_groups = static_cast<Index>(groups_.size());
   auto rows = [&](Index j) { return Y.middleRows(groups_[j].row0, groups_[j].rows); };
-  from_middle(n_groups, threads_, [&](Index j, Index step) {
+  from_middle(n_groups, mid_qr_, threads_, [&](Index j, Index step) {
     if (step != 0) rows(j).noalias() -= panels_[j].off * rows(j + step);
     panels_[j].qr.matrixQR().topLeftCorner(groups_[j].rows, groups_[j].rows).template triangularView<Eigen::Upper>()
         .solveInPlace(rows(j));

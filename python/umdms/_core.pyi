@@ -301,13 +301,15 @@ class EqualityKKT:
     """[B Jᵀ; J 0] of an equality-constrained SQP step, B = σI − W C Wᵀ: J is m × n (m ≤ n) with the
     triplet pattern (rows, cols) of nnz entries; threads for the block products of factorize."""
     @staticmethod
-    def factor_bytes(groups: int, rows: int, dense_columns: int) -> int: ...
+    def factor_bytes(groups: int, rows: int, dense_columns: int, panel_rows: int) -> int: ...
     def __init__(self, m: int, n: int, rows: NDArray[np.int32], cols: NDArray[np.int32], threads: int = 1) -> None: ...
     n_variables: int
     n_constraints: int
     n_nonzeros: int
     group_sizes: list[int]
-    extended: bool
+    panel_rows: list[int]  # rows (variables) of each group's panel in the QR of Jᵀ
+    orthogonal: bool  # the last factorization is the QR of the scaled Jᵀ
+    factorization: str  # "automatic" (Cholesky of J Jᵀ, the QR where it falls short), "cholesky" or "qr"
     min_pivot: float
     max_dense_columns: int
     def factorize(self, values: F64) -> bool: ...  # values (nnz,) in triplet order; False: J rank-deficient

@@ -187,18 +187,19 @@ def resolve_hessian(hessian: Any, nlp_solver: str, has_strain_energy: bool) -> s
     return hessian
 
 
-def _kkt_group(nlp: Any) -> tuple[int, int]:
-    """(rows, dense columns) of the largest row group of the KKT solve's factor (EqualityKKT) on the
-    Jacobian structure of ``nlp``: a small NLP of the same model has the groups of a large one."""
+def _kkt_group(nlp: Any) -> tuple[int, int, int]:
+    """(rows, dense columns, QR panel rows) of the largest row group of the KKT solve's factor
+    (EqualityKKT) on the Jacobian structure of ``nlp``: a small NLP of the same model has the groups of a
+    large one."""
     rows, cols = nlp.jacobian_structure()
     kkt = _core.EqualityKKT(nlp.n_constraints, nlp.n_variables, rows, cols)
-    return max(kkt.group_sizes), kkt.max_dense_columns
+    return max(kkt.group_sizes), kkt.max_dense_columns, max(kkt.panel_rows)
 
 
-def _solver_memory(groups: int, group: tuple[int, int], nnz: int) -> int:
+def _solver_memory(groups: int, group: tuple[int, int, int], nnz: int) -> int:
     """The NLP solver's share: the KKT factor as the core counts it (``EqualityKKT.factor_bytes``,
-    ``groups`` row groups of the shape ``group``, in double and extended precision) and four values per
-    Jacobian entry (the SQP's current and previous Jacobian, the KKT's scaled copy, Ipopt's copy)."""
+    ``groups`` row groups of the shape ``group``, the Cholesky and the QR) and four values per Jacobian
+    entry (the SQP's current and previous Jacobian, the KKT's scaled copy, Ipopt's copy)."""
     return _core.EqualityKKT.factor_bytes(groups, *group) + 4 * 8 * nnz
 
 

@@ -23,17 +23,17 @@
 //
 // On shooting NLPs cond(S) grows like N⁴ (1e11 at N = 80, 1e15 at 640: the output constraints of
 // consecutive nodes nearly repeat each other), which no factorization of S survives in double beyond
-// N ~ 1000. So where S's Cholesky has a pivot below 1e-8 (cond(S) beyond 1e16), or a solve's refinement
-// on it stalls above a backward error of 1e-10, the system is factored instead through an orthogonal
-// factorization of the scaled Jacobian itself, (D J)ᵀ = Q [R; 0] (Householder, block by block over the
-// same groups: R is block bidiagonal, twisted like the Cholesky factor, Q a product of one block
-// reflector per group). It touches only J, whose condition number is the square root of S's, and
-// solves the augmented system backward stably (u = Qᵀa: Rᵀ u₁ = D r2, σ u₂ = (Qᵀ r1)₂,
-// R b̃ = (Qᵀ r1)₁ − σ u₁): without refinement to a backward error of 1e-13 at N = 80 and 4e-11 at
-// N = 2560, and 3e-16 after one step. It costs about twice the Cholesky at N = 80 (whose solves need
-// refinement steps the QR's do not: the whole SQP solve is 7 % slower on the QR alone), so it is the
-// fallback, not the default. Once a solve needed it, the next factorizations (J changes little between
-// SQP iterations) use it directly.
+// N ~ 1000. So where S's Cholesky has a pivot below 1e-6 (cond(S) beyond 1e12, where a refinement step
+// gains less than four digits), or a solve's refinement on it stalls above a backward error of 1e-10,
+// the system is factored instead through an orthogonal factorization of the scaled Jacobian itself,
+// (D J)ᵀ = Q [R; 0] (Householder, block by block over the same groups: R is block bidiagonal, twisted
+// like the Cholesky factor, Q a product of one block reflector per group). It touches only J, whose
+// condition number is the square root of S's, and solves the augmented system backward stably
+// (u = Qᵀa: Rᵀ u₁ = D r2, σ u₂ = (Qᵀ r1)₂, R b̃ = (Qᵀ r1)₁ − σ u₁): without refinement to a backward
+// error of 1e-13 at N = 80 and 4e-11 at N = 2560, and 3e-16 after one step. Its factorization costs
+// about twice the Cholesky's at N = 80, where the Cholesky's solves need one refinement step (the whole
+// SQP solve is 7 % slower on the QR alone), so it is the fallback, not the default. Once a solve needed
+// it, the next factorizations (J changes little between SQP iterations) use it directly.
 #pragma once
 
 #include <Eigen/Cholesky>
@@ -61,12 +61,12 @@ class EqualityKKT {
   EqualityKKT(Index m, Index n, const std::vector<int>& rows, const std::vector<int>& cols, int threads = 1);
 
   // Heap bytes of the factor for `groups` row groups of at most `rows` rows, each with at most
-  // `dense_columns` dense columns: per group D J on its rows and dense columns, the two blocks of
-  // BlockFactor, and the QR's panel of at most `dense_columns` + `rows` rows with its R block to the
+  // `dense_columns` dense columns and QR panels of at most `panel_rows` rows: per group D J on its
+  // rows and dense columns, the two blocks of BlockFactor, and the QR's panel with its R block to the
   // neighbour. An upper bound a caller can check before J exists (for a time-ordered NLP a group is a
   // node's or a step's constraints, and a panel's rows are the node's variables and what the groups
-  // before it leave undetermined).
-  static std::size_t factor_bytes(Index groups, Index rows, Index dense_columns);
+  // before it leave undetermined: a small NLP of the same model has the sizes of a large one).
+  static std::size_t factor_bytes(Index groups, Index rows, Index dense_columns, Index panel_rows);
 
   Index n_variables() const { return n_; }
   Index n_constraints() const { return m_; }
@@ -74,6 +74,9 @@ class EqualityKKT {
   // Row group sizes of the block-tridiagonal S, and the most dense columns of a group.
   std::vector<Index> group_sizes() const;
   Index max_dense_columns() const;
+  // Rows of each group's panel in the QR (J's columns, i.e. variables): those the groups before it in
+  // its chain leave over, and those that first enter there.
+  std::vector<Index> panel_rows() const;
   // The smallest pivot of the last factorization (a diagonal entry of the Cholesky factor of S or of
   // R, which are the same matrix up to signs and rounding: 1/pivot² bounds cond(S) from below), and
   // whether it is the QR.
@@ -130,9 +133,9 @@ class EqualityKKT {
     // Two blocks a group, not four: at N = 320 the factor outgrows the L2 cache.
     Mat A, off;
   };
-  // One group's share of the QR of (D J)ᵀ. The twist of the Cholesky: groups above the middle one are
+  // One group's share of the QR of (D J)ᵀ. The twist of the Cholesky: groups above a middle one are
   // reduced top-down, each coupling to the next, those below it bottom-up, each coupling to the one
-  // before, the middle one last. A group's panel holds the rows (variables) that a chain's groups
+  // before, the middle one last (chosen to balance the two chains' work, see build_panels). A group's panel holds the rows (variables) that a chain's groups
   // before it left over ("carried", in their reflected form) and the variables whose rows enter here
   // ("fresh": first touched by this group above the middle, last touched below it); its R block to the
   // neighbour and the rows it carries on come from reflecting the fresh rows' entries there.
@@ -140,6 +143,7 @@ class EqualityKKT {
     std::vector<Index> fresh;         // global columns of J, ascending
     std::vector<Index> at, at_next;   // where each fresh column lies in this group and in the neighbour:
                                       // a dense column p ≥ 0, a single −1 − i, or kNowhere
+    Index rows = 0;                   // carried + fresh (from the pattern: the QR fails where rows < the group's)
     Index carried = 0, carried_below = 0;  // rows carried in (the middle group: from above, from below)
     Eigen::HouseholderQR<Mat> qr;     // of the panel [carried; fresh] × the group's rows
     Mat off;                          // R(this group, neighbour)
@@ -181,6 +185,7 @@ class EqualityKKT {
   std::vector<Group> groups_;
   std::vector<BlockFactor> factor_;
   std::vector<Panel> panels_;
+  Index mid_qr_ = 0;              // the QR's middle group (the Cholesky's is the middle one)
   std::vector<Index> free_cols_;  // columns of J without entries
   Factorization mode_ = Factorization::kAutomatic;
   bool orthogonal_ = false;       // the current factor is the QR
