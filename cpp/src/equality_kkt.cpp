@@ -498,7 +498,11 @@ double EqualityKKT::refine_solution(const Mat& R1, const Mat& R2, Mat& A, Mat& B
       break;
     }
     error = e;
-    if (it == refine || error < 1e-12) break;
+    // The QR's solve is backward stable normwise already, but not row by row where J's columns differ
+    // in scale by orders of magnitude (the Gauss–Newton SQP's metric scales them by 1e3 … 3e-4 on the
+    // flexible benchmark): one refinement step against the unfactored system makes it so (the flexible
+    // Radau IIA solve took 5 SQP iterations without it, 3 with it, as on the Cholesky).
+    if (it == refine || (error < 1e-12 && (it > 0 || !orthogonal_))) break;
     best_A = A;
     best_B = Bm;
     solve_low_rank(Y1, Y2, dA, dB);
