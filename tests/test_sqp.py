@@ -193,6 +193,21 @@ def test_the_factorization_setting_is_checked_and_the_cholesky_alone_fails_where
     assert kkt.solve(rhs[:n], rhs[n:], 10)[2] < 1e-14 and kkt.orthogonal and 1e-12 < kkt.min_pivot < 1e-10
 
 
+def test_the_qr_panels_stay_bounded_where_every_group_adds_free_variables():
+    """banded_jacobian's groups have more columns than rows, so n − m grows with m: the rows a chain
+    carries on are squeezed to the next group's row count, and the largest panel does not grow with m
+    (unsqueezed, it held ~(n − m)/2 rows). The solve on such a pattern is checked against dense solves
+    in test_the_twisted_factorization_matches_a_dense_solve_and_any_thread_count."""
+    largest = []
+    for m in (40, 160, 640):
+        n = m + 2 * (m // 4) + 3
+        rows, cols, vals = banded_jacobian(m, n, RNG)
+        kkt = _core.EqualityKKT(m, n, rows, cols)
+        largest.append(max(kkt.panel_rows))
+    assert largest[0] == largest[1] == largest[2], largest
+    assert 10 * largest[2] < (n - m) / 2  # what the middle panel would hold unsqueezed at m = 640
+
+
 def test_the_benchmark_kkt_groups_are_the_shooting_nodes():
     """Row groups = c_kin with node 0, then one node's c_tr and c_cont each: O(N) blocks of 35 rows."""
     N = 20

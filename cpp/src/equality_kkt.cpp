@@ -243,7 +243,7 @@ bool EqualityKKT::factorize(const double* values) {
   orthogonal_ = false;
   if (!cholesky || !factor_cholesky(mode_ == Factorization::kCholesky ? 1e-8 : 1e-6)) {
     if (mode_ == Factorization::kCholesky) return false;
-    orthogonal_ = true;
+    orthogonal_ = prefer_qr_ = true;  // the next J (little changed) would be refused alike
     if (!factor_qr(1e-12)) return false;
   }
   factored_ = true;

@@ -43,24 +43,34 @@ void EqualityKKT::build_panels() {
   for (Index c = 0; c < n_; ++c)
     if (first[c] >= 0) ++fresh_down[first[c]], ++fresh_up[last[c]];
   std::vector<double> work_down(groups_.size() + 1, 0.0), work_up(groups_.size() + 1, 0.0);
+  // A chain's carried rows have entries in the next group's columns only, so beyond that group's row
+  // count they are compressed by a QR of their own ("squeeze"): the rows it zeroes are done (they hold
+  // components of Qᵀ r1 that no later panel touches, Z2's), and the panels stay bounded where J has more
+  // columns than rows group by group (more inputs than outputs), instead of growing with N.
   std::vector<Index> rows_down(groups_.size()), rows_up(groups_.size());
+  std::vector<Index> retired_down(groups_.size(), 0), retired_up(groups_.size(), 0);
   for (Index j = 0, carry = 0; j < n_groups; ++j) {
     rows_down[j] = carry + fresh_down[j];
-    carry = std::max<Index>(rows_down[j] - groups_[j].rows, 0);
     const Index next = j + 1 < n_groups ? groups_[j + 1].rows : 0;
+    carry = std::max<Index>(rows_down[j] - groups_[j].rows, 0);
+    retired_down[j] = std::max<Index>(carry - next, 0);
+    carry -= retired_down[j];
     work_down[j + 1] = work_down[j] + double(rows_down[j]) * groups_[j].rows * (groups_[j].rows + next);
   }
   for (Index j = n_groups - 1, carry = 0; j >= 0; --j) {
     rows_up[j] = carry + fresh_up[j];
-    carry = std::max<Index>(rows_up[j] - groups_[j].rows, 0);
     const Index next = j > 0 ? groups_[j - 1].rows : 0;
+    carry = std::max<Index>(rows_up[j] - groups_[j].rows, 0);
+    retired_up[j] = std::max<Index>(carry - next, 0);
+    carry -= retired_up[j];
     work_up[j] = work_up[j + 1] + double(rows_up[j]) * groups_[j].rows * (groups_[j].rows + next);
   }
-  mid_qr_ = n_groups / 2;
-  for (Index j = 0; j < n_groups; ++j)  // the first middle where the chain below is no longer the larger
+  // The middle group that makes the longer chain shortest: the first j where the chain above is no
+  // shorter than the one below, or the one before it.
+  mid_qr_ = n_groups - 1;
+  for (Index j = 0; j < n_groups; ++j)
     if (work_down[j] >= work_up[j + 1]) {
-      mid_qr_ = std::abs(work_down[j] - work_up[j + 1]) <= std::abs(work_down[j - (j > 0)] - work_up[j + (j > 0)])
-                    ? j : j - 1;
+      mid_qr_ = (j > 0 && std::max(work_down[j - 1], work_up[j]) < std::max(work_down[j], work_up[j + 1])) ? j - 1 : j;
       break;
     }
   const Index mid = mid_qr_;
@@ -93,10 +103,18 @@ void EqualityKKT::build_panels() {
     for (Index c : P.fresh) P.at_next.push_back(where[c]);
     mark(groups_[h], false);
     P.rows = j < mid ? rows_down[j] : rows_up[j];
+    P.retired = j < mid ? retired_down[j] : retired_up[j];
   }
-  panels_[mid].rows = (mid > 0 ? std::max<Index>(rows_down[mid - 1] - groups_[mid - 1].rows, 0) : 0) +
-                      (mid + 1 < n_groups ? std::max<Index>(rows_up[mid + 1] - groups_[mid + 1].rows, 0) : 0) +
+  auto carried_out = [&](Index j) { return std::max<Index>(panels_[j].rows - groups_[j].rows, 0) - panels_[j].retired; };
+  panels_[mid].rows = (mid > 0 ? carried_out(mid - 1) : 0) + (mid + 1 < n_groups ? carried_out(mid + 1) : 0) +
                       static_cast<Index>(panels_[mid].fresh.size());
+  // Z2's rows: each chain panel's retired ones (top chain, then bottom chain), then the middle panel's
+  // beyond its R rows.
+  z2_rows_ = 0;
+  for (Index j = 0; j < n_groups; ++j)
+    if (j != mid) panels_[j].retired_at = z2_rows_, z2_rows_ += panels_[j].retired;
+  panels_[mid].retired_at = z2_rows_;
+  z2_rows_ += std::max<Index>(panels_[mid].rows - groups_[mid].rows, 0);
 }
 
 std::vector<EqualityKKT::Index> EqualityKKT::panel_rows() const {
@@ -116,7 +134,7 @@ bool EqualityKKT::factor_qr(double min_allowed) {
       const Group& g = groups_[j];
       const Group& h = groups_[j + step];
       const Index c = carry.rows(), nf = static_cast<Index>(P.fresh.size()), p = c + nf;
-      if (p < g.rows) return false;  // more constraints than variables left to them
+      if (p < g.rows) return (pivot = 0.0, false);  // more constraints than variables left to them
       Mat A(p, g.rows), X = Mat::Zero(p, h.rows);
       A.topRows(c) = carry;
       A.bottomRows(nf).setZero();
@@ -129,6 +147,10 @@ bool EqualityKKT::factor_qr(double min_allowed) {
       X.applyOnTheLeft(P.qr.householderQ().adjoint());
       P.off = X.topRows(g.rows);
       carry = X.bottomRows(p - g.rows);
+      if (P.retired > 0) {  // rows beyond the next group's count: squeezed to an upper triangle of h.rows
+        P.squeeze.compute(carry);
+        carry = P.squeeze.matrixQR().topRows(h.rows).template triangularView<Eigen::Upper>();
+      }
       pivot = std::min(pivot, P.qr.matrixQR().diagonal().cwiseAbs().minCoeff());
       if (!(pivot > min_allowed)) return false;
     }
@@ -155,7 +177,7 @@ bool EqualityKKT::factor_qr(double min_allowed) {
   Panel& P = panels_[mid];
   const Group& g = groups_[mid];
   const Index a = above.rows(), b = below.rows(), nf = static_cast<Index>(P.fresh.size());
-  if (a + b + nf < g.rows) return false;
+  if (a + b + nf < g.rows) return (min_pivot_ = 0.0, false);
   Mat A = Mat::Zero(a + b + nf, g.rows);
   A.topRows(a) = above;
   A.middleRows(a, b) = below;
@@ -209,6 +231,7 @@ static void from_middle(Eigen::Index n_groups, Eigen::Index mid, int threads, F&
 void EqualityKKT::apply_qt(const Mat& R1, Mat& Z1, Mat& Z2) const {
   const Index n_groups = static_cast<Index>(groups_.size()), k = R1.cols();
   Z1.resize(m_, k);
+  Z2.resize(z2_rows_, k);
   Mat carry_above(0, k), carry_below(0, k);
   towards_middle(n_groups, mid_qr_, threads_, [&](Index j, Index step) {
     const Panel& P = panels_[j];
@@ -222,7 +245,7 @@ void EqualityKKT::apply_qt(const Mat& R1, Mat& Z1, Mat& Z2) const {
       v.bottomRows(nf) = R1(P.fresh, Eigen::all);
       v.applyOnTheLeft(P.qr.householderQ().adjoint());
       Z1.middleRows(g.row0, g.rows) = v.topRows(g.rows);
-      Z2 = v.bottomRows(v.rows() - g.rows);
+      Z2.bottomRows(v.rows() - g.rows) = v.bottomRows(v.rows() - g.rows);
       return;
     }
     Mat& carry = step > 0 ? carry_above : carry_below;
@@ -232,6 +255,11 @@ void EqualityKKT::apply_qt(const Mat& R1, Mat& Z1, Mat& Z2) const {
     v.applyOnTheLeft(P.qr.householderQ().adjoint());
     Z1.middleRows(g.row0, g.rows) = v.topRows(g.rows);
     carry = v.bottomRows(v.rows() - g.rows);
+    if (P.retired > 0) {
+      carry.applyOnTheLeft(P.squeeze.householderQ().adjoint());
+      Z2.middleRows(P.retired_at, P.retired) = carry.bottomRows(P.retired);
+      carry = Mat(carry.topRows(carry.rows() - P.retired));
+    }
   });
 }
 
@@ -242,16 +270,25 @@ void EqualityKKT::apply_q(const Mat& Z1, const Mat& Z2, Mat& A) const {
     const Panel& P = panels_[j];
     const Group& g = groups_[j];
     const Index nf = static_cast<Index>(P.fresh.size());
-    const Mat& below_r = step == 0 ? Z2 : step > 0 ? carry_above : carry_below;  // the rows beyond R's
-    Mat v(g.rows + below_r.rows(), k);
+    Mat& carry = step > 0 ? carry_above : carry_below;
+    if (step != 0 && P.retired > 0) {  // undo the squeeze: the carry with its retired rows, reflected back
+      Mat full(carry.rows() + P.retired, k);
+      full.topRows(carry.rows()) = carry;
+      full.bottomRows(P.retired) = Z2.middleRows(P.retired_at, P.retired);
+      full.applyOnTheLeft(P.squeeze.householderQ());
+      carry = std::move(full);
+    }
+    const Index below = step == 0 ? z2_rows_ - P.retired_at : carry.rows();  // the rows beyond R's
+    Mat v(g.rows + below, k);
     v.topRows(g.rows) = Z1.middleRows(g.row0, g.rows);
-    v.bottomRows(below_r.rows()) = below_r;
+    if (step == 0) v.bottomRows(below) = Z2.bottomRows(below);
+    else v.bottomRows(below) = carry;
     v.applyOnTheLeft(P.qr.householderQ());
     if (step == 0) {
       carry_above = v.topRows(P.carried);
       carry_below = v.middleRows(P.carried, P.carried_below);
     } else {
-      (step > 0 ? carry_above : carry_below) = v.topRows(P.carried);
+      carry = v.topRows(P.carried);
     }
     A(P.fresh, Eigen::all) = v.bottomRows(nf);
   });

@@ -32,8 +32,10 @@
 // (u = Qᵀa: Rᵀ u₁ = D r2, σ u₂ = (Qᵀ r1)₂, R b̃ = (Qᵀ r1)₁ − σ u₁): without refinement to a backward
 // error of 1e-13 at N = 80 and 4e-11 at N = 2560, and 3e-16 after one step. Its factorization costs
 // about twice the Cholesky's at N = 80, where the Cholesky's solves need one refinement step (the whole
-// SQP solve is 7 % slower on the QR alone), so it is the fallback, not the default. Once a solve needed
-// it, the next factorizations (J changes little between SQP iterations) use it directly.
+// SQP solve is 7 % slower on the QR alone), so it is the fallback, not the default. Once a factorization or a
+// solve needed it, the next factorizations (J changes little between SQP iterations) use it directly.
+// Every QR solve takes one refinement step: the QR is backward stable normwise, the step makes it so row
+// by row where J's columns differ in scale by orders of magnitude.
 #pragma once
 
 #include <Eigen/Cholesky>
@@ -78,8 +80,8 @@ class EqualityKKT {
   // its chain leave over, and those that first enter there.
   std::vector<Index> panel_rows() const;
   // The smallest pivot of the last factorization (a diagonal entry of the Cholesky factor of S or of
-  // R, which are the same matrix up to signs and rounding: 1/pivot² bounds cond(S) from below), and
-  // whether it is the QR.
+  // R, each a Cholesky factor of S in its own elimination order: 1/pivot² bounds cond(S) from below;
+  // 0 where a group had more rows than the variables left to it), and whether it is the QR.
   double min_pivot() const { return min_pivot_; }
   bool orthogonal() const { return orthogonal_; }
   void set_factorization(Factorization f) { mode_ = f; }
@@ -97,7 +99,8 @@ class EqualityKKT {
   bool set_hessian(double sigma, const Mat& W, const Mat& C_inv);
 
   // Solves the KKT system for the columns of R1 (n × p), R2 (m × p) into A (n × p), Bm (m × p) with up
-  // to `refine` refinement steps (fewer once they stop gaining or reach 1e-12); returns the backward error
+  // to `refine` refinement steps (fewer once they stop gaining or reach 1e-12; on the QR at least one
+  // where refine ≥ 1); returns the backward error
   // ‖r − K x‖∞ / ‖|K||x| + |r|‖∞ of the result per block row, the constraint rows scaled to unit
   // norm: ~1e-16 for a backward-stable solve.
   // Where refinement stalls above 1e-10 on the Cholesky factor and the mode is kAutomatic, J is
@@ -145,7 +148,9 @@ class EqualityKKT {
                                       // a dense column p ≥ 0, a single −1 − i, or kNowhere
     Index rows = 0;                   // carried + fresh (from the pattern: the QR fails where rows < the group's)
     Index carried = 0, carried_below = 0;  // rows carried in (the middle group: from above, from below)
+    Index retired = 0, retired_at = 0;     // rows the squeeze of the carry passes to Z2, and where there
     Eigen::HouseholderQR<Mat> qr;     // of the panel [carried; fresh] × the group's rows
+    Eigen::HouseholderQR<Mat> squeeze;  // of the rows carried on, where they outnumber the neighbour's rows
     Mat off;                          // R(this group, neighbour)
   };
   static constexpr Index kNowhere = std::numeric_limits<Index>::min();
@@ -174,7 +179,7 @@ class EqualityKKT {
   void sweep(X& x) const;               // S⁻¹ x in place (a vector or a matrix)
   void build_panels();                  // the panels' fresh columns, from the groups (construction)
   bool factor_qr(double min_allowed);   // the panels' QR; false for |R_ii| below min_allowed
-  // Qᵀ R1 over the panels' variables: Z1 (m × p, R's rows) and Z2 (the middle panel's rows beyond them).
+  // Qᵀ R1 over the panels' variables: Z1 (m × p, R's rows) and Z2 (z2_rows_ × p, the rows beyond them).
   void apply_qt(const Mat& R1, Mat& Z1, Mat& Z2) const;
   void apply_q(const Mat& Z1, const Mat& Z2, Mat& A) const;  // A's panel rows = Q [Z1; Z2]
   void solve_r(Mat& Y) const;           // R⁻¹ Y in place
@@ -186,6 +191,7 @@ class EqualityKKT {
   std::vector<BlockFactor> factor_;
   std::vector<Panel> panels_;
   Index mid_qr_ = 0;              // the QR's middle group (the Cholesky's is the middle one)
+  Index z2_rows_ = 0;             // rows of Qᵀ r1 beyond R's: the squeezes' and the middle panel's
   std::vector<Index> free_cols_;  // columns of J without entries
   Factorization mode_ = Factorization::kAutomatic;
   bool orthogonal_ = false;       // the current factor is the QR
