@@ -7,7 +7,7 @@ model:
   two arm angles, and the strip's free nodes (x, y, θ); the strip's root is where arm 2's weld puts it.
   There the index-3 DAE is an ODE, M(p) p̈ = f(p, ṗ, u), from the kinetic energy and the strain energy by
   Lagrange's equations, symbolically;
-- the strip is stiff (axial modes near 10⁵ rad/s: explicit RK4 needs h ≈ 1e-6 s, `docs/flexible.md`),
+- the strip is stiff (eigenfrequencies up to 2.4e6 rad/s: explicit RK4 needs h ≈ 1e-6 s, `docs/flexible.md`),
   so the integrator is implicit: **direct collocation** with 3-stage Radau IIA (the same scheme as
   umdms's `integrator="radau-iia"`), K = N·M steps, the stage positions and the node states NLP
   variables, the stage equations h² (M(Q_i) W_i − f(Q_i, V_i, u(t_i))) as constraints (V, W the stage
@@ -15,11 +15,12 @@ model:
 - inputs piecewise linear between the N + 1 nodes, outputs y = (x, tip_x, tip_y) equal to y_d at the
   nodes, the objective ∫ U dt by the trapezoidal rule over the nodes: as umdms;
 - Ipopt through ``nlpsol`` with CasADi's exact sparse Jacobian and its exact Hessian or L-BFGS, same
-  tol; the NLP's functions compiled (jit, -O3; the compile time reported apart);
+  tol. Not compiled (jit): no variant converges, and compiling would shorten the iterations, not their
+  number;
 - the same initial guess as umdms (its rigid-motion guess, in minimal coordinates).
 
 Before timing, the script checks that the minimal-coordinate model and umdms's absolute-coordinate
-model move alike (same state, same inputs).
+model have the same accelerations at the same states and inputs.
 
 Accuracy, for both: the node inputs (linear between the nodes) replayed open loop on umdms's model by
 Radau IIA at h/2, h/4, … until the replay's Richardson estimate is below a tenth of the error, from the
@@ -29,7 +30,7 @@ solution's first node (what ``Solution.verify()`` does for umdms's own solutions
         [--variants collocation-exact collocation-lbfgs collocation-exact-fullstep ...]
 
 Variants: "exact" / "lbfgs" Ipopt's Hessian, "-fullstep" Ipopt's accept_every_trial_step (umdms's SQP
-takes full steps), "-jit" compiled. A failing solve is timed once.
+takes full steps). A failing solve is timed once.
 """
 from __future__ import annotations
 
@@ -39,17 +40,13 @@ import statistics
 import time
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 import umdms
 from umdms import _core
 from umdms.examples import flexible_cart_arms_problem
 from umdms.shooting import default_threads, rigid_motion
 
-JIT_OPTIONS = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O3"], "verbose": False}}
-VARIANTS = ("collocation-exact-jit", "collocation-lbfgs-jit", "collocation-exact", "collocation-lbfgs",
-            "collocation-exact-fullstep", "collocation-lbfgs-fullstep", "collocation-exact-fullstep-jit",
-            "collocation-lbfgs-fullstep-jit")
+VARIANTS = ("collocation-exact", "collocation-lbfgs", "collocation-exact-fullstep", "collocation-lbfgs-fullstep")
 ca = None  # casadi, imported in main (an optional dependency)
 
 
@@ -209,7 +206,6 @@ def replay_error(problem, t_nodes, u_nodes, q0, v0, h):
 
 def build(mm, variant, problem, N, M, threads, print_level=0):
     """nlpsol, the variables' packing and the node times for one CasADi variant: K = N M Radau IIA steps."""
-    jit = variant.endswith("-jit")
     H = (problem.tf - problem.t0) / N
     K, h, n, nu = N * M, H / M, mm.np, 3
     r6 = math.sqrt(6.0)
@@ -251,8 +247,6 @@ def build(mm, variant, problem, N, M, threads, print_level=0):
         "print_level": print_level, "sb": "yes", "tol": 1e-6, "constr_viol_tol": 1e-6, "max_iter": 300,
         "hessian_approximation": "limited-memory" if "lbfgs" in variant else "exact",
         **({"accept_every_trial_step": "yes"} if "fullstep" in variant else {})}}
-    if jit:
-        opts.update(JIT_OPTIONS)
     solver = ca.nlpsol("S", "ipopt", {"x": w, "f": J, "g": g}, opts)
     return solver, g.size1(), t_nodes, (n, K, N, M)
 
@@ -283,7 +277,7 @@ def time_casadi(mm, variant, problem, N, M, threads, repeats):
     solver, m, t_nodes, dims = build(mm, variant, problem, N, M, threads)
     x0 = guess(mm, problem, dims)
     zeros = np.zeros(m)
-    setup = time.perf_counter() - t_build  # building the graphs and nlpsol, compiling (jit)
+    setup = time.perf_counter() - t_build  # building the graphs and nlpsol
     t0 = time.perf_counter()
     res = solver(x0=x0, lbg=zeros, ubg=zeros)
     times = [time.perf_counter() - t0]
