@@ -125,8 +125,8 @@ std::vector<EqualityKKT::Index> EqualityKKT::panel_rows() const {
 
 bool EqualityKKT::factor_qr(double min_allowed) {
   const Index n_groups = static_cast<Index>(groups_.size()), mid = mid_qr_;
-  // One chain: panels j, j + step, … up to (not including) the middle; returns the rows it carries
-  // into the middle panel, or false through ok.
+  // One chain: panels begin, begin + step, … up to (not including) the middle; leaves in `carry` the rows
+  // it carries into the middle panel; false where a panel has too few rows or a pivot below min_allowed.
   auto chain = [&](Index begin, Index step, Mat& carry, double& pivot) {
     carry.resize(0, groups_[begin].rows);
     for (Index j = begin; j != mid; j += step) {
