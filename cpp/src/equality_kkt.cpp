@@ -1,4 +1,5 @@
 #include "umdms/equality_kkt.hpp"
+#include "twisted.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -198,28 +199,17 @@ bool EqualityKKT::factor_cholesky(double min_allowed) {
     p = std::min(p, static_cast<double>(f.A.diagonal().minCoeff()));
     return p > min_allowed;
   };
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp parallel sections num_threads(std::min(threads_, 2))
-#endif
-  {
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp section
-#endif
-    for (Index j = 0; j < mid && ok_upper; ++j) {  // off_j becomes off_j L_j⁻ᵀ
+  twisted::towards_middle(n_groups, mid, threads_, [&](Index j, Index step) {
+    if (step > 0 && ok_upper) {  // off_j becomes off_j L_j⁻ᵀ
       if (j > 0) F[j].A.template selfadjointView<Eigen::Lower>().rankUpdate(F[j - 1].off, -1.0);
-      if (!(ok_upper = pivot(F[j], pivot_upper))) break;
-      F[j].A.template triangularView<Eigen::Lower>().adjoint().template solveInPlace<Eigen::OnTheRight>(F[j].off);
-    }
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp section
-#endif
-    for (Index j = n_groups - 1; j > mid && ok_lower; --j) {  // off_{j−1} becomes L_j⁻¹ off_{j−1}
+      if ((ok_upper = pivot(F[j], pivot_upper)))
+        F[j].A.template triangularView<Eigen::Lower>().adjoint().template solveInPlace<Eigen::OnTheRight>(F[j].off);
+    } else if (step < 0 && ok_lower) {  // off_{j−1} becomes L_j⁻¹ off_{j−1}
       if (j + 1 < n_groups)
         F[j].A.template selfadjointView<Eigen::Lower>().rankUpdate(F[j].off.transpose(), -1.0);
-      if (!(ok_lower = pivot(F[j], pivot_lower))) break;
-      F[j].A.template triangularView<Eigen::Lower>().solveInPlace(F[j - 1].off);
+      if ((ok_lower = pivot(F[j], pivot_lower))) F[j].A.template triangularView<Eigen::Lower>().solveInPlace(F[j - 1].off);
     }
-  }
+  });  // the middle group below, once both chains succeeded
   min_pivot_ = std::min(pivot_upper, pivot_lower);
   if (!ok_upper || !ok_lower) return false;
   BlockFactor& f = F[mid];
@@ -332,49 +322,21 @@ void EqualityKKT::sweep(X& x) const {
   auto rows = [&](Index j) { return x.middleRows(groups_[j].row0, groups_[j].rows); };
   auto L = [&](Index j) { return F[j].A.template triangularView<Eigen::Lower>(); };
   // L y = x: the two chains towards mid, then mid.
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp parallel sections num_threads(std::min(threads_, 2))
-#endif
-  {
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp section
-#endif
-    for (Index j = 0; j < mid; ++j) {
-      if (j > 0) rows(j).noalias() -= F[j - 1].off * rows(j - 1);
-      L(j).solveInPlace(rows(j));
+  twisted::towards_middle(n_groups, mid, threads_, [&](Index j, Index step) {
+    if (step > 0 && j > 0) rows(j).noalias() -= F[j - 1].off * rows(j - 1);
+    if (step < 0 && j + 1 < n_groups) rows(j).noalias() -= F[j].off.transpose() * rows(j + 1);
+    if (step == 0) {
+      if (mid > 0) rows(mid).noalias() -= F[mid - 1].off * rows(mid - 1);
+      if (mid + 1 < n_groups) rows(mid).noalias() -= F[mid].off.transpose() * rows(mid + 1);
     }
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp section
-#endif
-    for (Index j = n_groups - 1; j > mid; --j) {
-      if (j + 1 < n_groups) rows(j).noalias() -= F[j].off.transpose() * rows(j + 1);
-      L(j).solveInPlace(rows(j));
-    }
-  }
-  if (mid > 0) rows(mid).noalias() -= F[mid - 1].off * rows(mid - 1);
-  if (mid + 1 < n_groups) rows(mid).noalias() -= F[mid].off.transpose() * rows(mid + 1);
-  L(mid).solveInPlace(rows(mid));
+    L(j).solveInPlace(rows(j));
+  });
   // Lᵀ x = y: mid, then the two chains away from it.
-  L(mid).adjoint().solveInPlace(rows(mid));
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp parallel sections num_threads(std::min(threads_, 2))
-#endif
-  {
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp section
-#endif
-    for (Index j = mid - 1; j >= 0; --j) {
-      rows(j).noalias() -= F[j].off.transpose() * rows(j + 1);
-      L(j).adjoint().solveInPlace(rows(j));
-    }
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp section
-#endif
-    for (Index j = mid + 1; j < n_groups; ++j) {
-      rows(j).noalias() -= F[j - 1].off * rows(j - 1);
-      L(j).adjoint().solveInPlace(rows(j));
-    }
-  }
+  twisted::from_middle(n_groups, mid, threads_, [&](Index j, Index step) {
+    if (step > 0) rows(j).noalias() -= F[j].off.transpose() * rows(j + 1);
+    if (step < 0) rows(j).noalias() -= F[j - 1].off * rows(j - 1);
+    L(j).adjoint().solveInPlace(rows(j));
+  });
 }
 
 // [σI Jᵀ; J 0][a; b] = [r1; r2]: with b = D b̃, S b̃ = D J r1 − σ D r2 and a = (r1 − Jᵀ b)/σ.

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "umdms/equality_kkt.hpp"
+#include "twisted.hpp"
 
 namespace umdms {
 
@@ -125,53 +126,45 @@ std::vector<EqualityKKT::Index> EqualityKKT::panel_rows() const {
 
 bool EqualityKKT::factor_qr(double min_allowed) {
   const Index n_groups = static_cast<Index>(groups_.size()), mid = mid_qr_;
-  // One chain: panels begin, begin + step, … up to (not including) the middle; leaves in `carry` the rows
-  // it carries into the middle panel; false where a panel has too few rows or a pivot below min_allowed.
-  auto chain = [&](Index begin, Index step, Mat& carry, double& pivot) {
-    carry.resize(0, groups_[begin].rows);
-    for (Index j = begin; j != mid; j += step) {
-      Panel& P = panels_[j];
-      const Group& g = groups_[j];
-      const Group& h = groups_[j + step];
-      const Index c = carry.rows(), nf = static_cast<Index>(P.fresh.size()), p = c + nf;
-      if (p < g.rows) return (pivot = 0.0, false);  // more constraints than variables left to them
-      Mat A(p, g.rows), X = Mat::Zero(p, h.rows);
-      A.topRows(c) = carry;
-      A.bottomRows(nf).setZero();
-      for (Index i = 0; i < nf; ++i) {
-        put_column(g, P.at[i], A.row(c + i));
-        if (P.at_next[i] != kNowhere) put_column(h, P.at_next[i], X.row(c + i));
-      }
-      P.carried = c;
-      P.qr.compute(A);
-      X.applyOnTheLeft(P.qr.householderQ().adjoint());
-      P.off = X.topRows(g.rows);
-      carry = X.bottomRows(p - g.rows);
-      if (P.retired > 0) {  // rows beyond the next group's count: squeezed to an upper triangle of h.rows
-        P.squeeze.compute(carry);
-        carry = P.squeeze.matrixQR().topRows(h.rows).template triangularView<Eigen::Upper>();
-      }
-      pivot = std::min(pivot, P.qr.matrixQR().diagonal().cwiseAbs().minCoeff());
-      if (!(pivot > min_allowed)) return false;
-    }
-    return true;
-  };
+  // The chains leave in `above` / `below` the rows they carry into the middle panel; a chain stops at a
+  // panel with too few rows or a pivot below min_allowed.
   Mat above(0, groups_[mid].rows), below(0, groups_[mid].rows);
   bool ok_above = true, ok_below = true;
   double pivot_above = 1.0, pivot_below = 1.0;
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp parallel sections num_threads(std::min(threads_, 2))
-#endif
-  {
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp section
-#endif
-    if (mid > 0) ok_above = chain(0, 1, above, pivot_above);
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp section
-#endif
-    if (mid + 1 < n_groups) ok_below = chain(n_groups - 1, -1, below, pivot_below);
-  }
+  twisted::towards_middle(n_groups, mid, threads_, [&](Index j, Index step) {
+    if (step == 0) return;  // the middle panel, below, once both chains are done
+    Mat& carry = step > 0 ? above : below;
+    bool& ok = step > 0 ? ok_above : ok_below;
+    double& pivot = step > 0 ? pivot_above : pivot_below;
+    if (!ok) return;
+    Panel& P = panels_[j];
+    const Group& g = groups_[j];
+    const Group& h = groups_[j + step];
+    const Index c = carry.rows(), nf = static_cast<Index>(P.fresh.size()), p = c + nf;
+    if (p < g.rows) {  // more constraints than variables left to them
+      pivot = 0.0;
+      ok = false;
+      return;
+    }
+    Mat A(p, g.rows), X = Mat::Zero(p, h.rows);
+    A.topRows(c) = carry;
+    A.bottomRows(nf).setZero();
+    for (Index i = 0; i < nf; ++i) {
+      put_column(g, P.at[i], A.row(c + i));
+      if (P.at_next[i] != kNowhere) put_column(h, P.at_next[i], X.row(c + i));
+    }
+    P.carried = c;
+    P.qr.compute(A);
+    X.applyOnTheLeft(P.qr.householderQ().adjoint());
+    P.off = X.topRows(g.rows);
+    carry = X.bottomRows(p - g.rows);
+    if (P.retired > 0) {  // rows beyond the next group's count: squeezed to an upper triangle of h.rows
+      P.squeeze.compute(carry);
+      carry = P.squeeze.matrixQR().topRows(h.rows).template triangularView<Eigen::Upper>();
+    }
+    pivot = std::min(pivot, P.qr.matrixQR().diagonal().cwiseAbs().minCoeff());
+    ok = pivot > min_allowed;
+  });
   min_pivot_ = std::min(pivot_above, pivot_below);
   if (!ok_above || !ok_below) return false;
   Panel& P = panels_[mid];
@@ -189,51 +182,12 @@ bool EqualityKKT::factor_qr(double min_allowed) {
   return min_pivot_ > min_allowed;
 }
 
-// The chains of a walk towards the middle panel (f(j, step) for j from each end), then the middle.
-// Each chain's panels only use what the panel before them in the chain left.
-template <class F>
-static void towards_middle(Eigen::Index n_groups, Eigen::Index mid, int threads, F&& f) {
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp parallel sections num_threads(std::min(threads, 2))
-#endif
-  {
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp section
-#endif
-    for (Eigen::Index j = 0; j < mid; ++j) f(j, Eigen::Index(1));
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp section
-#endif
-    for (Eigen::Index j = n_groups - 1; j > mid; --j) f(j, Eigen::Index(-1));
-  }
-  f(mid, Eigen::Index(0));
-}
-
-// The middle panel, then the chains outwards from it (f(j, step), step pointing to the middle).
-template <class F>
-static void from_middle(Eigen::Index n_groups, Eigen::Index mid, int threads, F&& f) {
-  f(mid, Eigen::Index(0));
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp parallel sections num_threads(std::min(threads, 2))
-#endif
-  {
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp section
-#endif
-    for (Eigen::Index j = mid - 1; j >= 0; --j) f(j, Eigen::Index(1));
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp section
-#endif
-    for (Eigen::Index j = mid + 1; j < n_groups; ++j) f(j, Eigen::Index(-1));
-  }
-}
-
 void EqualityKKT::apply_qt(const Mat& R1, Mat& Z1, Mat& Z2) const {
   const Index n_groups = static_cast<Index>(groups_.size()), k = R1.cols();
   Z1.resize(m_, k);
   Z2.resize(z2_rows_, k);
   Mat carry_above(0, k), carry_below(0, k);
-  towards_middle(n_groups, mid_qr_, threads_, [&](Index j, Index step) {
+  twisted::towards_middle(n_groups, mid_qr_, threads_, [&](Index j, Index step) {
     const Panel& P = panels_[j];
     const Group& g = groups_[j];
     const Index nf = static_cast<Index>(P.fresh.size());
@@ -266,7 +220,7 @@ void EqualityKKT::apply_qt(const Mat& R1, Mat& Z1, Mat& Z2) const {
 void EqualityKKT::apply_q(const Mat& Z1, const Mat& Z2, Mat& A) const {
   const Index n_groups = static_cast<Index>(groups_.size()), k = Z1.cols();
   Mat carry_above, carry_below;
-  from_middle(n_groups, mid_qr_, threads_, [&](Index j, Index step) {
+  twisted::from_middle(n_groups, mid_qr_, threads_, [&](Index j, Index step) {
     const Panel& P = panels_[j];
     const Group& g = groups_[j];
     const Index nf = static_cast<Index>(P.fresh.size());
@@ -302,7 +256,7 @@ void EqualityKKT::solve_rt(Mat& Y) const {
   auto R = [&](Index j) {
     return panels_[j].qr.matrixQR().topLeftCorner(groups_[j].rows, groups_[j].rows).template triangularView<Eigen::Upper>();
   };
-  towards_middle(n_groups, mid_qr_, threads_, [&](Index j, Index step) {
+  twisted::towards_middle(n_groups, mid_qr_, threads_, [&](Index j, Index step) {
     if (step == 0) {
       if (mid > 0) rows(j).noalias() -= panels_[j - 1].off.transpose() * rows(j - 1);
       if (mid + 1 < n_groups) rows(j).noalias() -= panels_[j + 1].off.transpose() * rows(j + 1);
@@ -317,7 +271,7 @@ void EqualityKKT::solve_rt(Mat& Y) const {
 void EqualityKKT::solve_r(Mat& Y) const {
   const Index n_groups = static_cast<Index>(groups_.size());
   auto rows = [&](Index j) { return Y.middleRows(groups_[j].row0, groups_[j].rows); };
-  from_middle(n_groups, mid_qr_, threads_, [&](Index j, Index step) {
+  twisted::from_middle(n_groups, mid_qr_, threads_, [&](Index j, Index step) {
     if (step != 0) rows(j).noalias() -= panels_[j].off * rows(j + step);
     panels_[j].qr.matrixQR().topLeftCorner(groups_[j].rows, groups_[j].rows).template triangularView<Eigen::Upper>()
         .solveInPlace(rows(j));
