@@ -228,13 +228,13 @@ bool EqualityKKT::factorize(const double* values) {
   // left); with the QR beside it, at p = 1e-6, where refinement would need four steps or more to reach
   // 1e-12 and each costs about what the QR costs beyond the Cholesky. Above that, whether the Cholesky
   // suffices is for the refinement of solve() to find out (upgrade_to_qr). The QR is refused at
-  // |R_ii| = 1e-12, four decades above an exactly singular J's (~ε).
+  // |R_ii| < kQRFloor.
   const bool cholesky = mode_ == Factorization::kCholesky || (mode_ == Factorization::kAutomatic && !prefer_qr_);
   orthogonal_ = false;
   if (!cholesky || !factor_cholesky(mode_ == Factorization::kCholesky ? 1e-8 : 1e-6)) {
     if (mode_ == Factorization::kCholesky) return false;
     orthogonal_ = prefer_qr_ = true;  // the next J (little changed) would be refused alike
-    if (!factor_qr(1e-12)) return false;
+    if (!factor_qr(kQRFloor)) return false;
   }
   factored_ = true;
   W_.resize(n_, 0);
@@ -246,7 +246,7 @@ bool EqualityKKT::factorize(const double* values) {
 bool EqualityKKT::upgrade_to_qr() {
   if (orthogonal_ || mode_ != Factorization::kAutomatic) return false;
   const double pivot = min_pivot_;
-  if (!factor_qr(1e-12)) {  // keep the Cholesky factor
+  if (!factor_qr(kQRFloor)) {  // keep the Cholesky factor
     min_pivot_ = pivot;
     return false;
   }

@@ -248,14 +248,16 @@ void EqualityKKT::apply_q(const Mat& Z1, const Mat& Z2, Mat& A) const {
   });
 }
 
+// R(j, j): the upper triangle of panel j's QR on the group's rows.
+Eigen::TriangularView<const Eigen::Block<const EqualityKKT::Mat>, Eigen::Upper> EqualityKKT::r_block(Index j) const {
+  return panels_[j].qr.matrixQR().topLeftCorner(groups_[j].rows, groups_[j].rows).template triangularView<Eigen::Upper>();
+}
+
 // Rᵀ w = y towards the middle: a panel's rows of R hold R(j, j) and R(j, neighbour), so row block j
 // of Rᵀ w holds R(j, j)ᵀ w_j and R(i, j)ᵀ w_i for the panels i whose neighbour is j.
 void EqualityKKT::solve_rt(Mat& Y) const {
   const Index n_groups = static_cast<Index>(groups_.size()), mid = mid_qr_;
   auto rows = [&](Index j) { return Y.middleRows(groups_[j].row0, groups_[j].rows); };
-  auto R = [&](Index j) {
-    return panels_[j].qr.matrixQR().topLeftCorner(groups_[j].rows, groups_[j].rows).template triangularView<Eigen::Upper>();
-  };
   twisted::towards_middle(n_groups, mid_qr_, threads_, [&](Index j, Index step) {
     if (step == 0) {
       if (mid > 0) rows(j).noalias() -= panels_[j - 1].off.transpose() * rows(j - 1);
@@ -263,7 +265,7 @@ void EqualityKKT::solve_rt(Mat& Y) const {
     } else if (j - step >= 0 && j - step < n_groups) {  // the panel before j in its chain
       rows(j).noalias() -= panels_[j - step].off.transpose() * rows(j - step);
     }
-    R(j).adjoint().solveInPlace(rows(j));
+    r_block(j).adjoint().solveInPlace(rows(j));
   });
 }
 
@@ -273,8 +275,7 @@ void EqualityKKT::solve_r(Mat& Y) const {
   auto rows = [&](Index j) { return Y.middleRows(groups_[j].row0, groups_[j].rows); };
   twisted::from_middle(n_groups, mid_qr_, threads_, [&](Index j, Index step) {
     if (step != 0) rows(j).noalias() -= panels_[j].off * rows(j + step);
-    panels_[j].qr.matrixQR().topLeftCorner(groups_[j].rows, groups_[j].rows).template triangularView<Eigen::Upper>()
-        .solveInPlace(rows(j));
+    r_block(j).solveInPlace(rows(j));
   });
 }
 

@@ -10,9 +10,9 @@
 
 namespace umdms::twisted {
 
-// Both chains from their ends towards the middle, then the middle.
-template <class F>
-void towards_middle(Eigen::Index n_groups, Eigen::Index mid, int threads, F&& f) {
+// above() and below() at once, a thread each (where OpenMP is there and threads > 1).
+template <class A, class B>
+void two_chains(int threads, A&& above, B&& below) {
 #if defined(UMDMS_HAVE_OPENMP)
 #pragma omp parallel sections num_threads(std::min(threads, 2))
 #endif
@@ -20,12 +20,20 @@ void towards_middle(Eigen::Index n_groups, Eigen::Index mid, int threads, F&& f)
 #if defined(UMDMS_HAVE_OPENMP)
 #pragma omp section
 #endif
-    for (Eigen::Index j = 0; j < mid; ++j) f(j, Eigen::Index(1));
+    above();
 #if defined(UMDMS_HAVE_OPENMP)
 #pragma omp section
 #endif
-    for (Eigen::Index j = n_groups - 1; j > mid; --j) f(j, Eigen::Index(-1));
+    below();
   }
+}
+
+// Both chains from their ends towards the middle, then the middle.
+template <class F>
+void towards_middle(Eigen::Index n_groups, Eigen::Index mid, int threads, F&& f) {
+  two_chains(
+      threads, [&] { for (Eigen::Index j = 0; j < mid; ++j) f(j, Eigen::Index(1)); },
+      [&] { for (Eigen::Index j = n_groups - 1; j > mid; --j) f(j, Eigen::Index(-1)); });
   f(mid, Eigen::Index(0));
 }
 
@@ -33,19 +41,9 @@ void towards_middle(Eigen::Index n_groups, Eigen::Index mid, int threads, F&& f)
 template <class F>
 void from_middle(Eigen::Index n_groups, Eigen::Index mid, int threads, F&& f) {
   f(mid, Eigen::Index(0));
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp parallel sections num_threads(std::min(threads, 2))
-#endif
-  {
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp section
-#endif
-    for (Eigen::Index j = mid - 1; j >= 0; --j) f(j, Eigen::Index(1));
-#if defined(UMDMS_HAVE_OPENMP)
-#pragma omp section
-#endif
-    for (Eigen::Index j = mid + 1; j < n_groups; ++j) f(j, Eigen::Index(-1));
-  }
+  two_chains(
+      threads, [&] { for (Eigen::Index j = mid - 1; j >= 0; --j) f(j, Eigen::Index(1)); },
+      [&] { for (Eigen::Index j = mid + 1; j < n_groups; ++j) f(j, Eigen::Index(-1)); });
 }
 
 }  // namespace umdms::twisted

@@ -154,6 +154,9 @@ class EqualityKKT {
     Mat off;                          // R(this group, neighbour)
   };
   static constexpr Index kNowhere = std::numeric_limits<Index>::min();
+  // The QR's refusal: an |R_ii| below this (cond(J) beyond 1e12), four decades above an exactly
+  // singular J's (~ε).
+  static constexpr double kQRFloor = 1e-12;
 
   template <class F>
   void for_each_group(F&& f) const;
@@ -182,6 +185,7 @@ class EqualityKKT {
   // Qᵀ R1 over the panels' variables: Z1 (m × p, R's rows) and Z2 (z2_rows_ × p, the rows beyond them).
   void apply_qt(const Mat& R1, Mat& Z1, Mat& Z2) const;
   void apply_q(const Mat& Z1, const Mat& Z2, Mat& A) const;  // A's panel rows = Q [Z1; Z2]
+  Eigen::TriangularView<const Eigen::Block<const Mat>, Eigen::Upper> r_block(Index j) const;  // R(j, j)
   void solve_r(Mat& Y) const;           // R⁻¹ Y in place
   void solve_rt(Mat& Y) const;          // R⁻ᵀ Y in place
 
