@@ -102,6 +102,24 @@ def _check_cases(cases: Any) -> list[dict[str, Any]]:
     return out
 
 
+def _check_solve_options(options: Mapping[str, Any]) -> None:
+    """TypeError or ValueError, naming the option, for what solve_dms would refuse in every case."""
+    import inspect
+
+    from .shooting import check_solver_args, solve_dms
+
+    if "problem" in options:
+        raise TypeError("problem: sweep makes each case's problem with make_problem")
+    try:
+        bound = inspect.signature(solve_dms).bind(None, **options)
+    except TypeError as exc:
+        raise TypeError(f"solve_options: {exc}") from None
+    bound.apply_defaults()
+    a = bound.arguments
+    check_solver_args(a["rho_inf"], a["tol"], a["max_iter"], a["initial_guess"], None, a["line_search"],
+                      a["nlp_solver"])
+
+
 # ---------------------------------------------------------------------------------------------- worker
 def solve_case(make_problem: Callable[..., Any], case: Mapping[str, Any], solve_options: Mapping[str, Any],
                threads: int, replay: bool, warm: Optional[Solution] = None) -> tuple[dict[str, Any], Solution]:
@@ -289,11 +307,16 @@ def _start_cluster(workers: Optional[int], n_cases: int, retries: int, progress:
     n = positive_int(workers, "workers") if workers is not None else max(1, min(cores, n_cases))
     try:
         import bokeh  # noqa: F401  - the dashboard's dependency
-        dashboard: Optional[str] = ":0"
+        dashboard = True
     except ImportError:
-        dashboard = None
-    with dask.config.set({"distributed.scheduler.allowed-failures": retries}):
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=dashboard)
+        dashboard = False
+    # A free port: the scheduler serves HTTP (the dashboard where bokeh is installed) either way, and
+    # Dask's 8787 may be another cluster's.
+    # allowed-failures: a case whose worker dies is retried `retries` times. worker-saturation 1: a worker
+    # holds only the case it solves, so a worker that dies takes no queued innocent case's attempt with it.
+    with dask.config.set({"distributed.scheduler.allowed-failures": retries,
+                          "distributed.scheduler.worker-saturation": 1.0}):
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0")
     client = Client(cluster)
     progress.say(f"sweep: {n} Dask worker{'s' if n != 1 else ''}, dashboard "
                  + (client.dashboard_link if dashboard else "off (pip install bokeh)"))
@@ -334,9 +357,7 @@ def sweep(make_problem: Callable[..., Any], cases: Sequence[Mapping[str, Any]], 
     retries = positive_int(retries, "retries", minimum=0)
     if threads is not None:
         threads = positive_int(threads, "threads")
-    for name in ("threads", "warm_start", "problem"):
-        if name in solve_options:
-            raise TypeError(f"{name}: sweep sets it for each case; pass threads or warm_start to sweep itself")
+    _check_solve_options(solve_options)
     if warm_start is not None and not all(warm_start in c for c in cases):
         raise ValueError(f"warm_start: {warm_start!r} is not a parameter of every case")
     try:
