@@ -17,7 +17,7 @@ import pytest
 
 import umdms
 from umdms.examples.studies import benchmark_problem
-from umdms.sweep import _check_cases, _Progress, case_key, grid, read_summary, solve_case, sweep
+from umdms._sweep import _check_cases, _Progress, case_key, grid, read_summary, solve_case, sweep
 
 distributed = pytest.importorskip("distributed")
 import cloudpickle  # noqa: E402  - distributed's dependency
@@ -234,7 +234,7 @@ def test_a_dying_worker_is_survived(tmp_path):
 SCRIPT = """
 import functools, sys
 from umdms.examples.studies import benchmark_problem
-from umdms.sweep import grid, sweep
+from umdms import grid, sweep
 if __name__ == "__main__":
     sweep(functools.partial(benchmark_problem, "cart-three-arms"), grid(stiffness=[{ks}]), sys.argv[1],
           workers=1, progress=True, N=20, M=2)
@@ -301,3 +301,56 @@ def test_scheduler_and_workers_as_separate_processes(tmp_path):
             p.terminate()
         for p in procs:
             p.wait(timeout=30)
+
+
+# ------------------------------------------------------------------------------------------- CLI
+def test_cli_sweep_writes_the_store_and_plot_and_resumes(tmp_path, capsys):
+    from umdms.cli import main
+
+    config = tmp_path / "study.toml"
+    config.write_text('[parameters]\nstiffness = {start = 30.0, stop = 80.0, num = 2}\n[solve]\nN = 20\nM = 3\n')
+    store = tmp_path / "store"
+    argv = ["sweep", "cart-three-arms", "--config", str(config), "--param", "motion_time=1.2,1.5", "--M", "2",
+            "--workers", "2", "--store", str(store), "--quiet"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "4 of 4 cases converged" in out and "sweep.png" in out
+    recs = read_summary(store)
+    assert [(r["stiffness"], r["motion_time"]) for r in recs] == [(30.0, 1.2), (30.0, 1.5), (80.0, 1.2), (80.0, 1.5)]
+    assert json.loads((store / "sweep.json").read_text())["options"] == {"N": 20, "M": 2}  # --M beat the file
+    same_solution(umdms.load(recs[3]["path"]), solve_case(CART, {"stiffness": 80.0, "motion_time": 1.5},
+                                                          SMALL, 1, True)[1])
+    assert (store / "sweep.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    mtime = recs[0]["path"] and os.path.getmtime(recs[0]["path"])
+    assert main(argv) == 0  # everything in the store: nothing solved again
+    assert os.path.getmtime(recs[0]["path"]) == mtime
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--param", "stiffness"], "--param: give NAME=VALUES"),
+    (["--param", "stiffness=1:2"], "is not a number"),
+    (["--param", "stiffness=1:2:0"], "num must be >= 1"),
+    (["--param", "payload=1,2"], "--param payload: not a parameter of cart-three-arms"),
+    (["--param", "stiffness=-1,2"], "stiffness must be > 0"),
+    ([], "--param: give at least one parameter"),
+])
+def test_cli_sweep_refuses_bad_parameters_before_any_work(tmp_path, capsys, args, message):
+    from umdms.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["sweep", "cart-three-arms", "--store", str(tmp_path / "s"), *args])
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()
+
+
+def test_cli_sweep_config_errors_name_the_file(tmp_path, capsys):
+    from umdms.cli import main
+
+    bad = tmp_path / "bad.toml"
+    for text, message in [("[solver]\nN = 3\n", "unknown table 'solver'"), ("[solve]\nrho = 3\n", "no setting 'rho'"),
+                          ("[parameters]\nstiffness = 3\n", "give a list of values"), ("x = [", "not valid TOML")]:
+        bad.write_text(text)
+        with pytest.raises(SystemExit):
+            main(["sweep", "cart-three-arms", "--config", str(bad), "--store", str(tmp_path / "s")])
+        assert message in capsys.readouterr().err

@@ -36,6 +36,7 @@ from .solution import Solution, load
 from .transcription import solve_dt
 from .stable_inversion import solve_stable_inversion
 from .verify import VerifyReport, verify
+from ._sweep import grid, plot_sweep, read_summary, sweep
 from . import examples
 
 __version__ = "0.1.0"
@@ -45,5 +46,6 @@ __all__ = [
     "ZeroDynamics", "equilibrium_rate", "solve_kinematics", "static_equilibrium", "zero_dynamics",
     "zero_dynamics_poles", "IntegrationError", "IntervalMap", "SimulationResult", "generalized_alpha_parameters",
     "interval_map", "project_state", "simulate", "objective", "trajectory", "InverseDynamicsProblem",
-    "solve_dms", "solve_dt", "solve_stable_inversion", "Solution", "load", "verify", "VerifyReport", "__version__",
+    "solve_dms", "solve_dt", "solve_stable_inversion", "Solution", "load", "verify", "VerifyReport", "sweep", "grid",
+    "read_summary", "plot_sweep", "__version__",
 ]

@@ -1,4 +1,4 @@
-"""Command line: ``umdms check EXAMPLE`` and ``umdms solve EXAMPLE`` for the benchmarks
+"""Command line: ``umdms check EXAMPLE``, ``umdms solve EXAMPLE`` and ``umdms sweep EXAMPLE`` for the benchmarks
 ``cart-three-arms`` (the paper's) and ``flexible-cart-arms`` (its flexible counterpart)."""
 from __future__ import annotations
 
@@ -229,7 +229,18 @@ def main(argv: list[str] | None = None) -> int:
                             "open-loop replay of the inputs meets it (default: solve once at --M)")
     solve.add_argument("--out", default="umdms-out", help="output folder (default umdms-out)")
     solve.add_argument("--quiet", action="store_true", help="no per-iteration progress")
+    from . import _cli_sweep
+
+    sweep_parser = _cli_sweep.add_parser(sub, EXAMPLES)
     args = parser.parse_args(argv)
+    if args.command == "sweep":
+        try:
+            return _cli_sweep.run(args, FLEXIBLE_SOLVE)
+        except (ValueError, TypeError) as exc:
+            sweep_parser.error(_flag_names(str(exc)))
+        except ModuleNotFoundError as exc:  # the sweep extra is not installed
+            print(f"umdms sweep: {exc}", file=sys.stderr)
+            return 1
     if args.command == "check":
         return _check(args.example)
     if args.command == "solve":
