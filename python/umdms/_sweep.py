@@ -410,21 +410,24 @@ def sweep(make_problem: Callable[..., Any], cases: Sequence[Mapping[str, Any]], 
         return fut
 
     meta: dict[str, tuple[int, Optional[str]]] = {}
-    pending = as_completed([submit(c[0], None, None) for c in chains])
+    # On the sweep's client's loop, not the default client's (as_completed's default): where the process
+    # holds several clients, waiting on another loop never wakes. with_results: the results come the same way.
+    pending = as_completed([submit(c[0], None, None) for c in chains], loop=client.loop, with_results=True,
+                           raise_errors=False)
     last_summary = time.perf_counter()
     try:
-        for fut in pending:
+        for fut, result in pending:
             i, warm_key = meta.pop(fut.key)
             base = {**cases[i], "case": i, "key": keys[i], "warm_start": warm_key}
             sol = None
             if fut.status == "finished":
-                rec, sol = fut.result()
+                rec, sol = result
                 npath = _record_path(path, keys[i], ".npz")
                 sol.save(npath)
                 records[i] = {**base, **rec, "path": str(npath), "error": None}
                 _write_json(_record_path(path, keys[i], ".json"), records[i])
             else:
-                exc = fut.exception()
+                exc = result[1] if isinstance(result, tuple) else result  # (type, value, traceback)
                 why = "a worker died solving it" if type(exc).__name__ == "KilledWorker" else type(exc).__name__
                 records[i] = {**base, **{k: None for k in RECORD_FIELDS if k not in base}, "success": False,
                               "error": f"{why}: {exc} (after {retries + 1} attempt{'s' if retries else ''})"}
@@ -443,7 +446,7 @@ def sweep(make_problem: Callable[..., Any], cases: Sequence[Mapping[str, Any]], 
         raise
     finally:
         try:
-            client.cancel(list(pending.futures)) if hasattr(pending, "futures") else None
+            client.cancel(list(pending.futures))
         except Exception:  # noqa: BLE001 - a cluster already gone
             pass
         write_summary(path, [r for r in records if r is not None])
