@@ -123,11 +123,24 @@ def check_the_five_bar(scope: dict, tmp: Path) -> None:
     assert scope["phi"] < 1e-9 and scope["track"] < 1e-4
 
 
+def check_a_sweep_from_python(scope: dict, tmp: Path) -> None:
+    records, umdms = scope["records"], scope["umdms"]
+    assert [(r["stiffness"], r["motion_time"]) for r in records] == [(k, t) for k in (20, 35, 50, 65, 80)
+                                                                     for t in (1.2, 1.5)]
+    assert all(r["success"] and r["tracking_error"] < 1e-3 for r in records)
+    for t in (1.2, 1.5):  # a stiffer joint bends less
+        beta = [r["peak_internal"] for r in records if r["motion_time"] == t]
+        assert beta == sorted(beta, reverse=True)
+    assert len(umdms.read_summary(tmp / "study")) == 10 and (tmp / "study" / "summary.csv").is_file()
+    assert len(scope["fig"].axes) >= 5
+
+
 CHECKS: dict[tuple[str, str], Callable[[dict, Path], None]] = {
     ("README.md", "Solving your own task"): check_solving_your_own_task,
     ("README.md", "Building a model"): check_building_a_model,
     ("examples.md", "§1 The paper's benchmark and its variants"): check_the_benchmark_and_its_variants,
     ("closed_loops.md", "§2 The five-bar parallel manipulator"): check_the_five_bar,
+    ("sweeps.md", "§1 From Python"): check_a_sweep_from_python,
 }
 
 
@@ -135,10 +148,11 @@ def test_every_python_block_has_its_checks():
     """A new block in a new section must come with assertions on its results."""
     groups = python_groups()
     assert set(groups) == set(CHECKS), f"python blocks without checks: {set(groups) - set(CHECKS)}"
-    assert [len(groups[key]) for key in CHECKS] == [1, 4, 1, 1]
+    assert [len(groups[key]) for key in CHECKS] == [1, 4, 1, 1, 1]
 
 
-SLOW = {("README.md", "Solving your own task")}  # the benchmark's full solve and its plots: the slow block
+# the benchmark's full solve and its plots; ten solves and their replays on a LocalCluster
+SLOW = {("README.md", "Solving your own task"), ("sweeps.md", "§1 From Python")}
 
 
 @pytest.mark.parametrize("key", [pytest.param(key, marks=[pytest.mark.slow] if key in SLOW else [], id=key[1])
@@ -219,7 +233,7 @@ def umdms_commands() -> list[list[str]]:
     """umdms commands in bash blocks and in inline code of the pages."""
     found = [words for _, words in commands("umdms")]
     for page in PAGES:
-        for inline in re.findall(r"`(umdms (?:check|solve)[^`]*)`", page.read_text(encoding="utf-8")):
+        for inline in re.findall(r"`(umdms (?:check|solve|sweep)[^`]*)`", page.read_text(encoding="utf-8")):
             found.append(shlex.split(inline.replace("[", "").replace("]", "")))
     return found
 
@@ -227,7 +241,7 @@ def umdms_commands() -> list[list[str]]:
 @pytest.mark.slow
 def test_umdms_commands_in_the_docs_exist_with_their_options():
     found = umdms_commands()
-    assert {words[1] for words in found} == {"check", "solve"}
+    assert {words[1] for words in found} == {"check", "solve", "sweep"}
     for sub in sorted({words[1] for words in found}):
         text = help_text(["-m", "umdms", sub])
         for words in found:
