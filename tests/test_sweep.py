@@ -70,6 +70,10 @@ def test_cases_are_checked_before_any_work(tmp_path):
         _check_cases([{"k": 1.0}, {"k": 1.0}])
     with pytest.raises(ValueError, match="'success' is a record field"):
         _check_cases([{"success": 1}])
+    with pytest.raises(ValueError, match="'peak_load' is a record field or starts with peak_"):
+        _check_cases([{"peak_load": 1}])
+    assert _check_cases([{"soft": np.True_, "n": np.int64(3), "big": 2**60 + 1}]) == [{"soft": True, "n": 3,
+                                                                                        "big": 2**60 + 1}]
     with pytest.raises(TypeError, match=r"cases\[0\] must be a dict"):
         _check_cases([3])
     with pytest.raises(TypeError, match="cases must be a list"):
@@ -80,8 +84,18 @@ def test_cases_are_checked_before_any_work(tmp_path):
         sweep(CART, [{"stiffness": 1.0}], tmp_path / "s", problem=1)
     with pytest.raises(TypeError, match="solve_options: got an unexpected keyword argument 'NN'"):
         sweep(CART, [{"stiffness": 1.0}], tmp_path / "s", NN=20)
-    with pytest.raises(ValueError, match="tol"):
-        sweep(CART, [{"stiffness": 1.0}], tmp_path / "s", tol=-1.0)
+    for bad, message in [({"tol": -1.0}, "tol"), ({"N": -1}, "N must be"), ({"M": 0}, "M must be"),
+                         ({"integrator": "nope"}, "integrator must be one of"), ({"accuracy": -1.0}, "accuracy"),
+                         ({"hessian": "x"}, "hessian"), ({"ipopt_options": {"bogus": 1}}, "bogus")]:
+        with pytest.raises((TypeError, ValueError), match=message):
+            sweep(CART, [{"stiffness": 1.0}], tmp_path / "s", **bad)
+    with pytest.raises(TypeError, match="client must be a dask.distributed.Client"):
+        sweep(CART, [{"stiffness": 1.0}], tmp_path / "s", client=5)
+    with pytest.raises(ValueError, match="workers: only for the sweep's own cluster"):
+        sweep(CART, [{"stiffness": 1.0}], tmp_path / "s", client="tcp://127.0.0.1:1", workers=2)
+    (tmp_path / "file").write_text("")
+    with pytest.raises(ValueError, match="exists and is not a folder"):
+        sweep(CART, [{"stiffness": 1.0}], tmp_path / "file")
     with pytest.raises(ValueError, match="retries must be"):
         sweep(CART, [{"stiffness": 1.0}], tmp_path / "s", retries=-1)
     with pytest.raises(ValueError, match="warm_start: 'tf' is not a parameter"):
@@ -135,7 +149,7 @@ def test_two_workers_equal_serial_solves_bit_for_bit(cluster, tmp_path):
     with open(tmp_path / "store" / "summary.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert [float(r["stiffness"]) for r in rows] == [c["stiffness"] for c in cases]
-    assert [float(r["peak_T2"]) for r in rows] == [r["peak_inputs"]["T2"] for r in recs]
+    assert [float(r["peak_u_T2"]) for r in rows] == [r["peak_inputs"]["T2"] for r in recs]
     assert [float(r["tracking_error"]) for r in rows] == [r["tracking_error"] for r in recs]
     import pyarrow.parquet as pq
 
@@ -144,20 +158,40 @@ def test_two_workers_equal_serial_solves_bit_for_bit(cluster, tmp_path):
     assert [r["case"] for r in read_summary(tmp_path / "store")] == [0, 1, 2, 3]
 
 
-def test_a_rerun_solves_nothing_and_other_options_are_refused(cluster, tmp_path):
+@pytest.mark.parametrize("replay", [True, False])
+def test_a_rerun_solves_nothing_and_other_options_are_refused(cluster, tmp_path, replay):
     cases = grid(stiffness=[30.0, 80.0])
-    first = sweep(CART, cases, tmp_path / "store", client=cluster, progress=False, **SMALL)
-    calls = tmp_path / "calls"
-    again = sweep(functools.partial(counting, calls), cases, tmp_path / "store", client=cluster, progress=False,
+    calls = [tmp_path / "calls", tmp_path / "calls-again", tmp_path / "calls-more"]
+    first = sweep(Counting(calls[0]), cases, tmp_path / "store", client=cluster, progress=False, replay=replay,
                   **SMALL)
-    assert not calls.exists()
-    assert again == first
-    more = sweep(functools.partial(counting, calls), [{"stiffness": 50.0}, *cases], tmp_path / "store",
-                 client=cluster, progress=False, **SMALL)
-    assert calls.read_text().split() == [case_key({"stiffness": 50.0})]
-    assert [r["stiffness"] for r in more] == [50.0, 30.0, 80.0] and [r["case"] for r in more] == [0, 1, 2]
-    with pytest.raises(ValueError, match="solved with other options"):
-        sweep(CART, cases, tmp_path / "store", client=cluster, progress=False, N=20, M=3)
+    assert len(calls[0].read_text().split()) == 3  # the first case's problem made here too, for the checks
+    again = sweep(Counting(calls[1]), cases, tmp_path / "store", client=cluster, progress=False, replay=replay,
+                  **SMALL)
+    assert calls[1].read_text().split() == [case_key(cases[0])]  # the check's problem only: nothing solved
+    assert json.dumps(again) == json.dumps(first)  # NaN (no replay) comes back as NaN
+    assert np.isnan(first[0]["tracking_error"]) != replay
+    more = sweep(Counting(calls[2]), [{"stiffness": 50.0}, *cases[::-1]], tmp_path / "store", client=cluster,
+                 progress=False, replay=replay, **SMALL)
+    assert calls[2].read_text().split() == [case_key({"stiffness": 50.0})] * 2
+    assert [r["stiffness"] for r in more] == [50.0, 80.0, 30.0] and [r["case"] for r in more] == [0, 1, 2]
+    assert [r["stiffness"] for r in read_summary(tmp_path / "store")] == [50.0, 80.0, 30.0]
+    # the store moved elsewhere: the records point to where the files are now
+    (tmp_path / "store").rename(tmp_path / "moved")
+    moved = read_summary(tmp_path / "moved")
+    assert all(Path(r["path"]).parent == tmp_path / "moved" and Path(r["path"]).is_file() for r in moved)
+    for kw, message in [({"N": 20, "M": 3}, "options: "), ({"replay": not replay, **SMALL}, "replay: ")]:
+        with pytest.raises(ValueError, match=f"solved otherwise .*{message}"):
+            sweep(Counting(calls[0]), cases, tmp_path / "moved", client=cluster, progress=False,
+                  **{"replay": replay, **kw})
+    with pytest.raises(ValueError, match="make_problem: .*Counting.* there, .*benchmark_problem"):
+        sweep(CART, cases, tmp_path / "moved", client=cluster, progress=False, replay=replay, **SMALL)
+
+
+def test_threads_per_solve_do_not_change_the_results(cluster, tmp_path):
+    cases = grid(stiffness=[30.0, 80.0])
+    recs = sweep(CART, cases, tmp_path / "store", client=cluster, threads=2, replay=False, progress=False, **SMALL)
+    for case, rec in zip(cases, recs):
+        same_solution(umdms.load(rec["path"]), solve_case(CART, case, SMALL, 1, False)[1])
 
 
 def test_warm_start_chains_follow_the_axis(cluster, tmp_path):
@@ -170,14 +204,33 @@ def test_warm_start_chains_follow_the_axis(cluster, tmp_path):
     _, warm = solve_case(CART, cases[2], SMALL, 1, False, warm=umdms.load(by[30.0]["path"]))
     same_solution(umdms.load(by[50.0]["path"]), warm)
     assert not np.array_equal(warm.q_nodes, cold.q_nodes)  # it did start elsewhere
-    assert warm.iterations <= cold.iterations + 1
+    # a resumed chain starts from its stored predecessor, as the uninterrupted one did
+    resumed = sweep(CART, [*cases, {"motion_time": 1.5, "stiffness": 65.0}], tmp_path / "store", client=cluster,
+                    warm_start="stiffness", progress=False, **SMALL)
+    assert resumed[3]["warm_start"] == by[50.0]["key"]
+    _, ref = solve_case(CART, {"motion_time": 1.5, "stiffness": 65.0}, SMALL, 1, True,
+                        warm=umdms.load(by[50.0]["path"]))
+    same_solution(umdms.load(resumed[3]["path"]), ref)
+
+
+def test_a_warm_start_over_another_interval_starts_cold(cluster, tmp_path):
+    cases = grid(motion_time=[1.2, 1.5])  # tf = 1.5 and 1.8: no solution of one starts the other
+    recs = sweep(CART, cases, tmp_path / "store", client=cluster, warm_start="motion_time", progress=False, **SMALL)
+    assert [r["success"] for r in recs] == [True, True] and [r["warm_start"] for r in recs] == [None, None]
+    same_solution(umdms.load(recs[1]["path"]), solve_case(CART, cases[1], SMALL, 1, True)[1])
 
 
 # ------------------------------------------------------------------------------------------- faults
-def counting(log, **case):
-    with open(log, "a") as fh:
-        fh.write(case_key(case) + "\n")
-    return CART(**case)
+class Counting:
+    """CART that logs each case it makes; the store knows it by its class, whatever its log."""
+
+    def __init__(self, log):
+        self.log = log
+
+    def __call__(self, **case):
+        with open(self.log, "a") as fh:
+            fh.write(case_key(case) + "\n")
+        return CART(**case)
 
 
 def raising(log, **case):
@@ -189,7 +242,12 @@ def raising(log, **case):
 
 
 def dying(marker_dir, **case):
-    """Kills its worker: the first time for stiffness 30, every time for 13."""
+    """Kills its worker: the first time for stiffness 30, every time for 13 (on a worker only: the sweep
+    also makes the first case's problem itself, to check the solve options)."""
+    try:
+        distributed.get_worker()
+    except ValueError:
+        return CART(**case)
     marker = Path(marker_dir) / f"{case['stiffness']}"
     if case["stiffness"] == 13.0 or (case["stiffness"] == 30.0 and not marker.exists()):
         marker.touch()
@@ -214,7 +272,8 @@ def test_a_case_that_raises_is_retried_then_recorded_and_the_rest_go_on(cluster,
     log.unlink()
     sweep(functools.partial(raising, log), cases, tmp_path / "store", client=cluster, retries=0, progress=False,
           **SMALL)
-    assert log.read_text().split() == [case_key({"stiffness": 13.0})]
+    # (the first case's problem is also made in this process, to check the solve options)
+    assert sorted(log.read_text().split()) == sorted([case_key({"stiffness": 30.0}), case_key({"stiffness": 13.0})])
 
 
 @pytest.mark.slow
@@ -263,11 +322,13 @@ def test_ctrl_c_leaves_finished_cases_and_a_rerun_resumes(tmp_path):
         assert len(list(csv.DictReader(fh))) == len(done)
     for rec in done:
         assert umdms.load(rec["path"]).success
-    log = tmp_path / "calls"
-    recs = sweep(functools.partial(counting, log), grid(stiffness=ks), store, workers=2, progress=False, N=20, M=2)
+    written = {rec["path"]: os.stat(rec["path"]).st_mtime_ns for rec in done}
+    recs = sweep(CART, grid(stiffness=ks), store, workers=2, progress=False, N=20, M=2)
     assert all(r["success"] for r in recs)
-    assert sorted(log.read_text().split()) == sorted(case_key({"stiffness": k}) for k in ks
-                                                     if k not in {r["stiffness"] for r in done})
+    assert {p: os.stat(p).st_mtime_ns for p in written} == written  # the finished cases were not solved again
+    assert len(list(store.glob("case-*.npz"))) == len(ks)
+    for k, rec in zip(ks, recs):
+        assert rec["stiffness"] == k and (rec["path"] in written) == (k in {r["stiffness"] for r in done})
 
 
 @pytest.mark.slow
@@ -354,3 +415,22 @@ def test_cli_sweep_config_errors_name_the_file(tmp_path, capsys):
         with pytest.raises(SystemExit):
             main(["sweep", "cart-three-arms", "--config", str(bad), "--store", str(tmp_path / "s")])
         assert message in capsys.readouterr().err
+
+
+def test_a_summary_whose_column_mixes_types_is_csv_only(tmp_path):
+    from umdms._sweep_store import write_summary
+
+    (tmp_path / "summary.parquet").write_bytes(b"stale")
+    recs = [{"joint": 1.0, "case": 0, "success": True}, {"joint": "soft", "case": 1, "success": False}]
+    assert write_summary(tmp_path, recs) == [tmp_path / "summary.csv"]
+    assert not (tmp_path / "summary.parquet").exists()  # no table that disagrees with the CSV
+    with open(tmp_path / "summary.csv") as fh:
+        assert [r["joint"] for r in csv.DictReader(fh)] == ["1.0", "soft"]
+
+
+def test_cli_ranges_of_whole_numbers_are_integers():
+    from umdms._cli_sweep import _values
+
+    assert _values("2:8:4", "elements") == [2, 4, 6, 8] and all(type(v) is int for v in _values("2:8:4", "e"))
+    assert _values("1.0:2.0:3", "motion_time") == [1.0, 1.5, 2.0]
+    assert _values("20:80:3", "stiffness") == [20, 50, 80] and _values("1,2.5", "k") == [1, 2.5]

@@ -36,10 +36,19 @@ from .solution import Solution, load
 from .transcription import solve_dt
 from .stable_inversion import solve_stable_inversion
 from .verify import VerifyReport, verify
-from ._sweep import grid, plot_sweep, read_summary, sweep
+from ._sweep import grid, read_summary, sweep
 from . import examples
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str):
+    # plot_sweep lives with the other plots; importing umdms does not import matplotlib
+    if name == "plot_sweep":
+        from .plots import plot_sweep
+
+        return plot_sweep
+    raise AttributeError(f"module 'umdms' has no attribute {name!r}")
 
 __all__ = [
     "_core", "core_build", "examples", "Evaluation", "Fixed", "Model", "ModelBuilder", "fixed", "rectangular_section", "Equilibrium",

@@ -47,6 +47,10 @@ def add_parser(sub: Any, examples: tuple[str, ...]) -> argparse.ArgumentParser:
     return p
 
 
+def _integer(text: str) -> bool:
+    return text.strip().lstrip("+-").isdigit()
+
+
 def _values(text: str, name: str) -> list[Any]:
     if text.count(":") == 2:
         a, b, n = text.split(":")
@@ -56,11 +60,14 @@ def _values(text: str, name: str) -> list[Any]:
             raise ValueError(f"--param {name}: start:stop:num needs two numbers and a count, got {text!r}") from None
         if num < 1:
             raise ValueError(f"--param {name}: num must be >= 1, got {num}")
-        return np.linspace(start, stop, num).tolist()
+        values = np.linspace(start, stop, num).tolist()
+        if _integer(a) and _integer(b) and all(v == round(v) for v in values):  # 2:8:4 -> 2, 4, 6, 8
+            return [int(round(v)) for v in values]
+        return values
     out = []
     for v in text.split(","):
         try:
-            out.append(int(v) if v.strip().lstrip("+-").isdigit() else float(v))
+            out.append(int(v) if _integer(v) else float(v))
         except ValueError:
             raise ValueError(f"--param {name}: {v!r} is not a number") from None
     return out
@@ -102,7 +109,8 @@ def _read_config(path: str) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace, flexible_solve: dict[str, Any]) -> int:
-    from ._sweep import RECORD_FIELDS, grid, plot_sweep, sweep
+    from ._sweep import RECORD_FIELDS, grid, sweep
+    from .plots import plot_sweep
 
     config = _read_config(args.config) if args.config else {}
     axes = {name: _axis(v, f"[parameters] {name}") for name, v in config.get("parameters", {}).items()}

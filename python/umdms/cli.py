@@ -238,7 +238,7 @@ def main(argv: list[str] | None = None) -> int:
             return _cli_sweep.run(args, FLEXIBLE_SOLVE)
         except (ValueError, TypeError) as exc:
             sweep_parser.error(_flag_names(str(exc)))
-        except ModuleNotFoundError as exc:  # the sweep extra is not installed
+        except (ModuleNotFoundError, OSError, TimeoutError) as exc:  # no sweep extra; a refused write; no worker
             print(f"umdms sweep: {exc}", file=sys.stderr)
             return 1
     if args.command == "check":

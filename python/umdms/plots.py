@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Mapping, Optional, Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -15,7 +15,7 @@ from ._io import atomic_write, check_writable
 from .solution import Solution
 
 __all__ = ["plot_output_error", "plot_phase", "plot_inputs", "plot_summary", "save_plots", "plot_link_shapes",
-           "plot_link_deformation"]
+           "plot_link_deformation", "plot_sweep"]
 
 
 def _axes(ax: Any, sol: Solution, size=(6.0, 4.0)):
@@ -293,3 +293,62 @@ def plot_paths(directory: str | os.PathLike, prefix: Optional[str] = None) -> di
     a solve)."""
     pre = f"{prefix}_" if prefix else ""
     return {name: Path(directory) / f"{pre}{name}.png" for name in PLOT_NAMES}
+
+
+def plot_sweep(records: Sequence[Mapping[str, Any]], x: Optional[str] = None, units: Optional[Mapping[str, str]] = None):
+    """The summary against the parameters: per input its peak |u|, the peak |internal coordinate| and
+    the true tracking error (log), over parameter ``x`` (default the first), one line per combination
+    of the other parameters. Failed cases are left out and counted in the title; solves that did not
+    converge are hollow markers. ``units``: {name: unit} for the axis labels, name an input's, the internal
+    coordinate's or "tracking_error". Returns a Figure."""
+    from ._sweep_store import RECORD_FIELDS
+
+    records = list(records)
+    if not records:
+        raise ValueError("records is empty")
+    params = [k for k in records[0] if k not in RECORD_FIELDS]
+    if not params:
+        raise ValueError("records: they have no parameters")
+    x = params[0] if x is None else x
+    if x not in params:
+        raise ValueError(f"x must be one of the parameters {params}, got {x!r}")
+    rest = [p for p in params if p != x]
+    solved = [r for r in records if r.get("error") is None and r.get("peak_inputs")]
+    inputs = list(solved[0]["peak_inputs"]) if solved else []
+    internal = solved[0]["internal_name"] if solved else "internal"
+
+    def unit(name: str) -> str:
+        return f" [{units[name]}]" if units and units.get(name) else ""
+
+    panels = [(f"peak |{n}|{unit(n)}", lambda r, n=n: r["peak_inputs"][n]) for n in inputs]
+    panels += [(f"peak |{internal}|{unit(internal)}", lambda r: r["peak_internal"]),
+               (f"true tracking error{unit('tracking_error')}", lambda r: r["tracking_error"])]
+    cols = min(3, len(panels))
+    rows = -(-len(panels) // cols)
+    fig = Figure(figsize=(4.6 * cols, 3.4 * rows), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(rows, cols)).ravel()
+    groups: dict[str, list[Mapping[str, Any]]] = {}
+    for r in solved:
+        groups.setdefault(", ".join(f"{p} = {r[p]}" for p in rest), []).append(r)
+    for ax, (label, value) in zip(axes, panels):
+        for name, rs in groups.items():
+            rs = sorted(rs, key=lambda r: r[x])
+            xs = [r[x] for r in rs]
+            ys = [np.nan if value(r) is None else float(value(r)) for r in rs]
+            line, = ax.plot(xs, ys, "-", lw=1.0, label=name or None)
+            for xi, yi, r in zip(xs, ys, rs):
+                ax.plot([xi], [yi], "o", ms=4, color=line.get_color(), mfc=line.get_color() if r["success"] else "none")
+        if label.startswith("true tracking error"):
+            ax.set_yscale("log")
+        ax.set_xlabel(x)
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    for ax in axes[len(panels):]:
+        ax.set_visible(False)
+    if rest and len(groups) > 1:
+        axes[0].legend(fontsize="small")
+    failed = len(records) - len(solved)
+    hollow = any(not r["success"] for r in solved)
+    fig.suptitle(f"sweep of {len(records)} cases" + (f"; {failed} failed (not shown)" if failed else "")
+                 + ("; hollow markers: not converged" if hollow else ""), fontsize="medium")
+    return fig

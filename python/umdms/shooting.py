@@ -99,6 +99,49 @@ def node_and_step_values(nlp: Any, problem: InverseDynamicsProblem, x: np.ndarra
     return nodes, steps, "" if dense["ok"] else str(dense["message"])
 
 
+def _checked_arguments(problem, N, M, rho_inf, threads, tol, max_iter, initial_guess, warm_start, progress,
+                       ipopt_options, newton_tol, newton_max_iter, line_search, nlp_solver, hessian, accuracy, max_M,
+                       integrator) -> tuple:
+    """solve_dms's arguments checked (TypeError or ValueError naming the argument) and normalized, before
+    any work."""
+    if not isinstance(problem, InverseDynamicsProblem):
+        raise TypeError("problem must be a umdms.InverseDynamicsProblem")
+    if not isinstance(integrator, str) or integrator not in INTEGRATORS:
+        raise ValueError(f"integrator must be one of {list(INTEGRATORS)}, got {integrator!r}")
+    N, M = check_size(problem.model, N, M, integrator=integrator)
+    rho, tol, max_iter, options = check_solver_args(rho_inf, tol, max_iter, initial_guess, ipopt_options,
+                                                    line_search, nlp_solver)
+    nlp_solver = resolve_nlp_solver(nlp_solver, line_search, options)
+    hessian = resolve_hessian(hessian, nlp_solver, any(t.kind == "strain_energy" for t in problem.terms))
+    threads = thread_count(threads)
+    newton_tol = finite_number(newton_tol, "newton_tol")
+    if newton_tol <= 0:
+        raise ValueError("newton_tol must be > 0")
+    newton_max_iter = newton_iterations(newton_max_iter, "newton_max_iter")
+    progress = flag(progress, "progress")
+    if warm_start is not None:
+        check_warm_start(warm_start, problem)
+    if integrator == "extrapolated":
+        check_size(problem.model, N, 2 * M)
+    if accuracy is not None:
+        accuracy, max_M = _accuracy.check_accuracy(accuracy, max_M, M)
+    return (N, M, rho, tol, max_iter, options, nlp_solver, hessian, threads, newton_tol, newton_max_iter, progress,
+            accuracy, max_M)
+
+
+def check_dms_arguments(problem: InverseDynamicsProblem, **options: Any) -> None:
+    """What ``solve_dms(problem, **options)`` would refuse before any work, raised here (TypeError for an
+    unknown option, else as solve_dms raises); ``umdms.sweep`` checks its solve options with it."""
+    import inspect
+
+    try:
+        bound = inspect.signature(solve_dms).bind(problem, **options)
+    except TypeError as exc:
+        raise TypeError(f"solve_options: {exc}") from None
+    bound.apply_defaults()
+    _checked_arguments(**bound.arguments)
+
+
 def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf: float = 0.8,
               threads: Optional[int] = None, tol: float = 1e-6, max_iter: int = 100, initial_guess: str = "rigid",
               warm_start: Optional[Solution] = None, progress: bool = True,
@@ -159,28 +202,12 @@ def solve_dms(problem: InverseDynamicsProblem, N: int = 80, M: int = 5, rho_inf:
     or ValueError for bad arguments, and ValueError when the trajectory leaves the workspace (no
     equilibrium configuration at some node) or N, M need more memory than the machine has.
     """
-    if not isinstance(problem, InverseDynamicsProblem):
-        raise TypeError("problem must be a umdms.InverseDynamicsProblem")
-    if not isinstance(integrator, str) or integrator not in INTEGRATORS:
-        raise ValueError(f"integrator must be one of {list(INTEGRATORS)}, got {integrator!r}")
-    N, M = check_size(problem.model, N, M, integrator=integrator)
-    rho, tol, max_iter, options = check_solver_args(rho_inf, tol, max_iter, initial_guess, ipopt_options,
-                                                    line_search, nlp_solver)
-    nlp_solver = resolve_nlp_solver(nlp_solver, line_search, options)
-    hessian = resolve_hessian(hessian, nlp_solver, any(t.kind == "strain_energy" for t in problem.terms))
-    threads = thread_count(threads)
-    newton_tol = finite_number(newton_tol, "newton_tol")
-    if newton_tol <= 0:
-        raise ValueError("newton_tol must be > 0")
-    newton_max_iter = newton_iterations(newton_max_iter, "newton_max_iter")
-    progress = flag(progress, "progress")
-    if warm_start is not None:
-        check_warm_start(warm_start, problem)
+    (N, M, rho, tol, max_iter, options, nlp_solver, hessian, threads, newton_tol, newton_max_iter, progress,
+     accuracy, max_M) = _checked_arguments(problem, N, M, rho_inf, threads, tol, max_iter, initial_guess, warm_start,
+                                           progress, ipopt_options, newton_tol, newton_max_iter, line_search,
+                                           nlp_solver, hessian, accuracy, max_M, integrator)
     extrapolated = integrator == "extrapolated"
-    if extrapolated:
-        check_size(problem.model, N, 2 * M)
     if accuracy is not None:
-        accuracy, max_M = _accuracy.check_accuracy(accuracy, max_M, M)
         return _accuracy.refine(
             lambda m, start: solve_dms(problem, N=N, M=m, rho_inf=rho, threads=threads, tol=tol, max_iter=max_iter,
                                        initial_guess=initial_guess, warm_start=start, progress=progress,
