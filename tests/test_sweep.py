@@ -284,7 +284,7 @@ def test_a_dying_worker_is_survived(tmp_path):
     recs = sweep(functools.partial(dying, markers), cases, tmp_path / "store", workers=2, retries=1,
                  progress=False, **SMALL)
     assert [r["success"] for r in recs] == [True, False, True, True]
-    assert recs[1]["error"].startswith("a worker died solving it")
+    assert recs[1]["error"].startswith("a worker died solving it") and recs[1]["error"].endswith("(after 2 attempts)")
     for case, rec in zip(cases, recs):
         if rec["success"]:
             same_solution(umdms.load(rec["path"]), solve_case(CART, case, SMALL, 1, True)[1])
