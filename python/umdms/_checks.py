@@ -47,6 +47,13 @@ def nonnegative_number(x: Any, name: str) -> float:
     return x
 
 
+def positive_number(x: Any, name: str) -> float:
+    x = finite_number(x, name)
+    if x <= 0.0:
+        raise ValueError(f"{name} must be > 0, got {x}")
+    return x
+
+
 INT32_MAX = 2**31 - 1  # the core's counts and indices are C++ ints
 
 

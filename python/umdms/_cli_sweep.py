@@ -4,7 +4,6 @@ from __future__ import annotations
 import argparse
 import functools
 import math
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -12,7 +11,7 @@ import numpy as np
 
 from ._extrapolation import INTEGRATORS
 from ._io import atomic_write, check_writable
-from .examples.studies import STUDY_PARAMETERS, benchmark_problem
+from .examples.studies import STUDY_PARAMETERS, benchmark_problem, check_study_parameters
 
 _PLOT = "sweep.png"
 
@@ -51,19 +50,24 @@ def _integer(text: str) -> bool:
     return text.strip().lstrip("+-").isdigit()
 
 
+def _range(start: Any, stop: Any, num: Any, name: str) -> list[Any]:
+    """num values from start to stop, both included; integers where both ends are and every value is."""
+    try:
+        a, b, n = float(start), float(stop), int(num)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: start:stop:num needs two numbers and a count, got {start}:{stop}:{num}") from None
+    if n < 1:
+        raise ValueError(f"{name}: num must be >= 1, got {n}")
+    values = np.linspace(a, b, n).tolist()
+    if _integer(str(start)) and _integer(str(stop)) and all(v == round(v) for v in values):  # 2:8:4 -> 2, 4, 6, 8
+        return [int(round(v)) for v in values]
+    return values
+
+
 def _values(text: str, name: str) -> list[Any]:
+    """--param's VALUES: a,b,c or start:stop:num."""
     if text.count(":") == 2:
-        a, b, n = text.split(":")
-        try:
-            start, stop, num = float(a), float(b), int(n)
-        except ValueError:
-            raise ValueError(f"--param {name}: start:stop:num needs two numbers and a count, got {text!r}") from None
-        if num < 1:
-            raise ValueError(f"--param {name}: num must be >= 1, got {num}")
-        values = np.linspace(start, stop, num).tolist()
-        if _integer(a) and _integer(b) and all(v == round(v) for v in values):  # 2:8:4 -> 2, 4, 6, 8
-            return [int(round(v)) for v in values]
-        return values
+        return _range(*text.split(":"), f"--param {name}")
     out = []
     for v in text.split(","):
         try:
@@ -74,10 +78,11 @@ def _values(text: str, name: str) -> list[Any]:
 
 
 def _axis(value: Any, name: str) -> list[Any]:
+    """A TOML [parameters] entry: a list of values or {start, stop, num}."""
     if isinstance(value, dict):
         if set(value) != {"start", "stop", "num"}:
             raise ValueError(f"{name}: a range is {{start, stop, num}}, got keys {sorted(value)}")
-        return _values(f"{value['start']}:{value['stop']}:{value['num']}", name)
+        return _range(value["start"], value["stop"], value["num"], name)
     if isinstance(value, list):
         return value
     raise ValueError(f"{name}: give a list of values or {{start, stop, num}}, got {value!r}")
@@ -126,20 +131,20 @@ def run(args: argparse.Namespace, flexible_solve: dict[str, Any]) -> int:
         if name not in STUDY_PARAMETERS[args.example]:
             raise ValueError(f"--param {name}: not a parameter of {args.example} "
                              f"(its parameters: {', '.join(STUDY_PARAMETERS[args.example])})")
+    cases = grid(**axes)
+    for case in cases:  # every case's parameters in range before a worker starts
+        check_study_parameters(args.example, case)
     solve = {"N": 80, "M": 5, **config.get("solve", {})}
     for key in ("N", "M", "integrator", "tol", "max_iter"):
         if getattr(args, key) is not None:
             solve[key] = getattr(args, key)
     if args.example == "flexible-cart-arms":
         solve = {**flexible_solve, **solve}
-    make = functools.partial(benchmark_problem, args.example)
-    for case in grid(**axes):  # every case's parameters in range before a worker starts
-        make(**case)
     store = Path(args.store)
     if store.is_dir():  # a plot name that cannot be written is found before the solves
         check_writable(store / _PLOT)
     try:
-        records = sweep(make, grid(**axes), store, client=args.scheduler, workers=args.workers,
+        records = sweep(functools.partial(benchmark_problem, args.example), cases, store, client=args.scheduler, workers=args.workers,
                         threads=args.threads, retries=args.retries, replay=not args.no_replay,
                         warm_start=args.warm_start, progress=not args.quiet, **solve)
     except KeyboardInterrupt:

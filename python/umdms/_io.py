@@ -12,6 +12,7 @@ the next write into the same folder removes those of writers that are gone, neve
 """
 from __future__ import annotations
 
+import json
 import os
 import re
 import socket
@@ -19,7 +20,7 @@ import stat
 import tempfile
 import zlib
 from pathlib import Path
-from typing import BinaryIO, Callable
+from typing import Any, BinaryIO, Callable
 
 _KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
           (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
@@ -139,3 +140,10 @@ def atomic_write(path: str | os.PathLike, write: Callable[[BinaryIO], None]) -> 
             raise OSError(exc.errno, f"cannot write {path}: {exc.strerror}") from exc
         raise
     return path
+
+
+def write_json(path: str | os.PathLike, data: Any, allow_nan: bool = False) -> Path:
+    """``data`` as indented JSON, atomically (atomic_write); numpy scalars as floats. ``allow_nan``:
+    NaN and ±inf written as Python's JSON reads them back (not standard JSON); else ValueError."""
+    text = json.dumps(data, indent=2, default=float, allow_nan=allow_nan) + "\n"
+    return atomic_write(path, lambda fh: fh.write(text.encode()))

@@ -20,8 +20,9 @@ from typing import Any, Callable, Iterable, Mapping, Optional, Sequence
 import numpy as np
 
 from ._checks import available_cores, positive_int
-from ._sweep_store import (FORMAT, RECORD_FIELDS, case_key, describe, open_store, read_summary,
-                           record_path, stored, write_json, write_summary)
+from ._io import write_json
+from ._sweep_store import (FORMAT, RECORD_FIELDS, case_key, describe, open_store, read_summary, record_path,
+                           stored, write_summary)
 from .solution import Solution, load
 
 __all__ = ["grid", "sweep", "case_key", "read_summary", "write_summary", "solve_case", "RECORD_FIELDS"]
@@ -374,7 +375,7 @@ def _run(client: Any, as_completed: Any, make_problem: Callable[..., Any], cases
                 sol.save(npath)
                 records[i] = {**base, **rec, "warm_start": warm_key if used else None, "path": str(npath),
                               "error": None}
-                write_json(record_path(path, keys[i], ".json"), records[i], exact=True)
+                write_json(record_path(path, keys[i], ".json"), records[i], allow_nan=True)
             else:
                 exc = result[1] if isinstance(result, tuple) else result  # (type, value, traceback)
                 killed = type(exc).__name__ == "KilledWorker"

@@ -18,7 +18,7 @@ import os
 from pathlib import Path
 from typing import Any, Callable, Mapping, Optional, Sequence
 
-from ._io import atomic_write, remove_stale_temporaries
+from ._io import atomic_write, remove_stale_temporaries, write_json
 from .solution import _json_ready
 
 # The fields of a record besides the case's parameters; a parameter may not take one of these names
@@ -47,12 +47,6 @@ def record_path(store: Path, key: str, suffix: str) -> Path:
     return store / f"case-{key}{suffix}"
 
 
-def write_json(path: Path, data: Any, exact: bool = False) -> None:
-    """``exact``: NaN and inf kept (Python's JSON reads them back), for records; else as null."""
-    text = json.dumps(data if exact else _json_ready(data), indent=1, allow_nan=exact) + "\n"
-    atomic_write(path, lambda fh: fh.write(text.encode()))
-
-
 def open_store(store: Any, manifest: dict[str, Any]) -> Path:
     """The store folder, created if need be; ValueError where it is not a folder or its sweep.json says
     its cases were solved otherwise than ``manifest``."""
@@ -79,7 +73,7 @@ def open_store(store: Any, manifest: dict[str, Any]) -> Path:
                              + "; ".join(f"{k}: {old.get(k)!r} there, {new.get(k)!r} here" for k in diff)
                              + "): use another store")
     else:
-        write_json(mpath, manifest)
+        write_json(mpath, _json_ready(manifest))
     return path
 
 
@@ -98,7 +92,7 @@ def stored(store: Path, key: str, case: Mapping[str, Any], index: int) -> Option
         return None
     if rec.get("case") != index:
         rec["case"] = index
-        write_json(jpath, rec, exact=True)
+        write_json(jpath, rec, allow_nan=True)
     rec["path"] = str(npath)
     return rec
 

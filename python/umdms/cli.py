@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import re
 import sys
@@ -13,7 +12,7 @@ import numpy as np
 
 from . import examples
 from ._extrapolation import INTEGRATORS
-from ._io import atomic_write, check_writable
+from ._io import atomic_write, check_writable, write_json
 from .integrator import IntegrationError
 from .solution import _json_ready
 from .statics import zero_dynamics_poles
@@ -114,7 +113,7 @@ def _solve(args: argparse.Namespace) -> int:
         replay_failure = str(exc)
     summary = sol.summary()
     summary["verify"] = report.summary() if report is not None else {"failed": replay_failure}
-    _write_json(out / "summary.json", _json_ready(summary))
+    write_json(out / "summary.json", _json_ready(summary))
     pngs = save_plots(sol, out)
     if flexible:
         pngs += _save_flexible_plots(sol, out)
@@ -179,10 +178,6 @@ def _flag_names(message: str) -> str:
     for name in ("rho_inf", "max_iter", "threads", "tol", "N", "M"):
         message = re.sub(rf"(?<![\w\-'\[]){name}(?= must| =)", "--" + name.replace("_", "-"), message)
     return message
-
-
-def _write_json(path: Path, data: dict) -> None:
-    atomic_write(path, lambda fh: fh.write(json.dumps(data, indent=2, default=float, allow_nan=False).encode()))
 
 
 def _clean(x: np.ndarray) -> np.ndarray:

@@ -13,7 +13,7 @@ import numpy as np
 
 from . import _core
 from ._checks import (INT32_MAX, as_array, as_vector, check_model, count, finite_number, flag, memory_limit,
-                      newton_iterations, positive_int)
+                      newton_iterations, positive_int, positive_number)
 from .model import Model
 
 __all__ = ["IntegrationError", "SimulationResult", "IntervalMap", "simulate", "interval_map", "project_state",
@@ -66,13 +66,6 @@ def _method(method: Any, stages: Any) -> tuple[str, int]:
     if stages > 3:
         raise ValueError(f"stages must be 1, 2 or 3 (Radau IIA), got {stages}")
     return method, stages
-
-
-def _positive(x: Any, name: str) -> float:
-    x = finite_number(x, name)
-    if x <= 0.0:
-        raise ValueError(f"{name} must be > 0, got {x}")
-    return x
 
 
 @dataclass(frozen=True)
@@ -249,7 +242,7 @@ def project_state(model: Model, q: Any, v: Any, *, tol: float = 1e-12, max_iter:
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Mass-orthogonal projection of (q, v) onto Φ(q) = 0 and B(q) v = 0 (paper section 4)."""
     check_model(model)
-    newton = _core.NewtonSettings(tol=_positive(tol, "tol"), max_iter=newton_iterations(max_iter, "max_iter"))
+    newton = _core.NewtonSettings(tol=positive_number(tol, "tol"), max_iter=newton_iterations(max_iter, "max_iter"))
     qq, vv, ok, msg = _core.project_state(model.core, as_vector(q, model.nq, "q"), as_vector(v, model.nq, "v"), newton)
     if not ok:
         check_constraint_rank(model, q, "q")  # dependent rows: named
@@ -272,10 +265,10 @@ def simulate(model: Model, q0: Any, v0: Any, t0: float, tf: float, h: float, inp
     step times at the stage times, so a smooth callable caps Radau's order at 2: pass a smaller h, or
     ``(t_nodes, u_nodes)`` whose nodes are step times, docs/theory.md §2.6).
     """
-    t0, tf, h = finite_number(t0, "t0"), finite_number(tf, "tf"), _positive(h, "h")
+    t0, tf, h = finite_number(t0, "t0"), finite_number(tf, "tf"), positive_number(h, "h")
     check_model(model)
     q0, v0 = as_vector(q0, model.nq, "q0"), as_vector(v0, model.nq, "v0")
-    rho, tol, max_iter = _rho(rho_inf), _positive(tol, "tol"), newton_iterations(max_iter, "max_iter")
+    rho, tol, max_iter = _rho(rho_inf), positive_number(tol, "tol"), newton_iterations(max_iter, "max_iter")
     linear_algebra = _linear_algebra(linear_algebra)
     method, stages = _method(method, stages)
     n = _steps(t0, tf, h)
@@ -283,7 +276,7 @@ def simulate(model: Model, q0: Any, v0: Any, t0: float, tf: float, h: float, inp
     if project:
         q0, v0 = project_state(model, q0, v0)
     else:
-        _check_consistent(model, q0, v0, _positive(consistency_tol, "consistency_tol"))
+        _check_consistent(model, q0, v0, positive_number(consistency_tol, "consistency_tol"))
     t = t0 + h * np.arange(n + 1)
     U = _sample_inputs(model, inputs, t)
     newton = _core.NewtonSettings(tol=tol, max_iter=max_iter, linear_algebra=linear_algebra)
@@ -331,8 +324,8 @@ def interval_map(model: Model, q0: Any, v0: Any, u0: Any, u1: Any, t0: float, h:
     if store_steps:
         _check_trajectory_memory(model, M, "M")
     check_constraint_rank(model, as_vector(q0, r, "q0"))
-    settings = _core.IntegrationSettings(h=_positive(h, "h"), rho_inf=_rho(rho_inf), newton=_core.NewtonSettings(
-        tol=_positive(tol, "tol"), max_iter=newton_iterations(max_iter, "max_iter"),
+    settings = _core.IntegrationSettings(h=positive_number(h, "h"), rho_inf=_rho(rho_inf), newton=_core.NewtonSettings(
+        tol=positive_number(tol, "tol"), max_iter=newton_iterations(max_iter, "max_iter"),
         linear_algebra=_linear_algebra(linear_algebra)), **dict(zip(("method", "stages"), _method(method, stages))))
     out = _core.shooting_interval(model.core, as_vector(q0, r, "q0"), as_vector(v0, r, "v0"),
                                   as_vector(u0, s, "u0"), as_vector(u1, s, "u1"), finite_number(t0, "t0"), M,

@@ -6,14 +6,14 @@ host with umdms installed, unpickle it by reference.
 from __future__ import annotations
 
 import copy
-from typing import Any
+from typing import Any, Mapping
 
-from .._checks import finite_number, positive_int
+from .._checks import nonnegative_number, positive_int, positive_number
 from ..problem import InverseDynamicsProblem
 from .cart_three_arms import cart_three_arms_data, cart_three_arms_problem
 from .flexible_cart_arms import flexible_cart_arms_data, flexible_cart_arms_problem
 
-__all__ = ["STUDY_PARAMETERS", "benchmark_problem"]
+__all__ = ["STUDY_PARAMETERS", "benchmark_problem", "check_study_parameters"]
 
 # Per benchmark: parameter name -> what it sets (the JSON's value). motion_time moves t2 = t1 + T and tf
 # with it, keeping the pre- and post-actuation phases.
@@ -33,11 +33,21 @@ STUDY_PARAMETERS: dict[str, dict[str, str]] = {
 }
 
 
-def _positive(x: Any, name: str) -> float:
-    x = finite_number(x, name)
-    if x <= 0:
-        raise ValueError(f"{name} must be > 0, got {x}")
-    return x
+_CHECKS = {"stiffness": positive_number, "motion_time": positive_number, "youngs_modulus": positive_number,
+           "damping": nonnegative_number, "payload": nonnegative_number, "elements": positive_int}
+
+
+def check_study_parameters(benchmark: str, parameters: Mapping[str, Any]) -> dict[str, Any]:
+    """The parameters checked and converted (ValueError naming an unknown one, a value out of range or
+    a benchmark that does not exist; TypeError for a non-number), without building the model: what a
+    sweep's command line checks for every case before a worker starts."""
+    if benchmark not in STUDY_PARAMETERS:
+        raise ValueError(f"benchmark must be one of {sorted(STUDY_PARAMETERS)}, got {benchmark!r}")
+    known = STUDY_PARAMETERS[benchmark]
+    unknown = sorted(set(parameters) - set(known))
+    if unknown:
+        raise ValueError(f"{unknown[0]}: not a parameter of {benchmark} (its parameters: {', '.join(known)})")
+    return {name: _CHECKS[name](value, name) for name, value in parameters.items()}
 
 
 def _with_motion_time(data: dict[str, Any], motion_time: float) -> None:
@@ -49,41 +59,23 @@ def _with_motion_time(data: dict[str, Any], motion_time: float) -> None:
 
 def benchmark_problem(benchmark: str, **parameters: Any) -> InverseDynamicsProblem:
     """The problem of ``benchmark`` ("cart-three-arms" or "flexible-cart-arms") with the given study
-    parameters (STUDY_PARAMETERS[benchmark]; the others keep the JSON's values). ValueError naming the
-    parameter for an unknown one or a value out of range; TypeError for a non-number."""
-    if benchmark not in STUDY_PARAMETERS:
-        raise ValueError(f"benchmark must be one of {sorted(STUDY_PARAMETERS)}, got {benchmark!r}")
-    known = STUDY_PARAMETERS[benchmark]
-    unknown = sorted(set(parameters) - set(known))
-    if unknown:
-        raise ValueError(f"{unknown[0]}: not a parameter of {benchmark} (its parameters: {', '.join(known)})")
+    parameters (STUDY_PARAMETERS[benchmark]; the others keep the JSON's values), checked by
+    :func:`check_study_parameters`."""
+    p = check_study_parameters(benchmark, parameters)
     if benchmark == "cart-three-arms":
         data = copy.deepcopy(cart_three_arms_data())
-        if "stiffness" in parameters:
-            data["passive_joint"]["stiffness"] = _positive(parameters["stiffness"], "stiffness")
-        if "damping" in parameters:
-            d = finite_number(parameters["damping"], "damping")
-            if d < 0:
-                raise ValueError(f"damping must be >= 0, got {d}")
-            data["passive_joint"]["damping"] = d
-        if "motion_time" in parameters:
-            _with_motion_time(data, _positive(parameters["motion_time"], "motion_time"))
+        joint = data["passive_joint"]
+        joint["stiffness"] = p.get("stiffness", joint["stiffness"])
+        joint["damping"] = p.get("damping", joint["damping"])
+        if "motion_time" in p:
+            _with_motion_time(data, p["motion_time"])
         return cart_three_arms_problem(data=data)
     data = copy.deepcopy(flexible_cart_arms_data())
-    if "youngs_modulus" in parameters:
-        material = data["elastic_link"]["material"]
-        E = _positive(parameters["youngs_modulus"], "youngs_modulus")
-        material["G"] *= E / material["E"]  # the same Poisson ratio
-        material["E"] = E
-    if "payload" in parameters:
-        m = finite_number(parameters["payload"], "payload")
-        if m < 0:
-            raise ValueError(f"payload must be >= 0, got {m}")
-        data["elastic_link"]["payload"]["mass"] = m
-    if "motion_time" in parameters:
-        _with_motion_time(data, _positive(parameters["motion_time"], "motion_time"))
-    elements = positive_int(parameters.get("elements", 8), "elements")
-    damping = finite_number(parameters.get("damping", 0.0), "damping")
-    if damping < 0:
-        raise ValueError(f"damping must be >= 0, got {damping}")
-    return flexible_cart_arms_problem(elements, data=data, damping=damping)
+    link = data["elastic_link"]
+    if "youngs_modulus" in p:
+        link["material"]["G"] *= p["youngs_modulus"] / link["material"]["E"]  # the same Poisson ratio
+        link["material"]["E"] = p["youngs_modulus"]
+    link["payload"]["mass"] = p.get("payload", link["payload"]["mass"])
+    if "motion_time" in p:
+        _with_motion_time(data, p["motion_time"])
+    return flexible_cart_arms_problem(p.get("elements", 8), data=data, damping=p.get("damping", 0.0))
